@@ -1,0 +1,65 @@
+"""Per-triangle and per-vertex geometry of a :class:`TriMesh` (plain numpy, scene units)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .topology import TriMesh
+
+#: Triangles whose area is below this fraction of the mean triangle area are degenerate: the field
+#: stage leaves them out of the operators and the groom stage grows no root on them.
+DEGENERATE_AREA_FRACTION = 1e-10
+
+
+def triangle_cross(mesh: TriMesh) -> np.ndarray:
+    """(m, 3) ``(p1 - p0) × (p2 - p0)``: twice the area times the unit normal."""
+    p = mesh.points[mesh.triangles]
+    return np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+
+
+def triangle_areas(mesh: TriMesh) -> np.ndarray:
+    """(m,) triangle areas in scene units²."""
+    return 0.5 * np.linalg.norm(triangle_cross(mesh), axis=1)
+
+
+def valid_triangles(mesh: TriMesh, areas: np.ndarray | None = None) -> np.ndarray:
+    """(m,) bool, triangles with a usable (finite, non-negligible) area."""
+    areas = triangle_areas(mesh) if areas is None else areas
+    finite = np.isfinite(areas)
+    if not finite.any():
+        return finite
+    return finite & (areas > DEGENERATE_AREA_FRACTION * areas[finite].mean())
+
+
+def triangle_normals(mesh: TriMesh) -> np.ndarray:
+    """(m, 3) unit normals (zero for degenerate triangles)."""
+    cross = triangle_cross(mesh)
+    length = np.linalg.norm(cross, axis=1, keepdims=True)
+    return np.divide(cross, length, out=np.zeros_like(cross), where=length > 0)
+
+
+def vertex_normals(mesh: TriMesh) -> np.ndarray:
+    """(n, 3) unit area-weighted vertex normals, the smooth normal of the skin.
+
+    Points without a usable triangle get ``(0, 0, 1)`` so that the result is always finite.
+    """
+    cross = triangle_cross(mesh)
+    cross[~np.isfinite(cross).all(axis=1)] = 0.0
+    sums = np.zeros_like(mesh.points)
+    for corner in range(3):
+        np.add.at(sums, mesh.triangles[:, corner], cross)
+    return normalize_rows(sums, fallback=(0.0, 0.0, 1.0))
+
+
+def normalize_rows(vectors: np.ndarray, fallback=(0.0, 0.0, 1.0), tiny: float = 0.0) -> np.ndarray:
+    """Rows scaled to unit length; rows of length ``<= tiny`` become ``fallback``."""
+    length = np.linalg.norm(vectors, axis=-1, keepdims=True)
+    ok = (length > tiny) & np.isfinite(length)
+    out = np.divide(vectors, np.where(ok, length, 1.0))
+    return np.where(ok, out, np.asarray(fallback, dtype=vectors.dtype))
+
+
+def component_areas(mesh: TriMesh, areas: np.ndarray | None = None) -> np.ndarray:
+    """(n_components,) surface area of every connected component, scene units²."""
+    areas = triangle_areas(mesh) if areas is None else areas
+    return np.bincount(mesh.triangle_component, weights=np.nan_to_num(areas), minlength=mesh.n_components)

@@ -1,0 +1,173 @@
+"""Polygon mesh → triangle mesh with every map the later stages need.
+
+Conventions (used by every stage after this one):
+
+* ``triangles`` are wound right-handed: the normal ``(p1 - p0) × (p2 - p0)`` points to the front side.
+  A ``leftHanded`` USD mesh is reversed here, so nothing downstream looks at ``orientation`` again.
+* ``edges`` are unique, stored as ``(tail, head)`` with ``tail < head``; the edge's orientation is
+  tail → head (this is the orientation of ``d0``'s rows: −1 at the tail, +1 at the head).
+* ``tri_edges[t, k]`` is the edge from corner ``k`` to corner ``k + 1`` (mod 3) of triangle ``t`` and
+  ``tri_edge_sign[t, k]`` is +1 where that direction is the edge's orientation, −1 where it opposes it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from ..errors import TopologyError
+
+
+@dataclass(frozen=True, eq=False)
+class TriMesh:
+    """A triangulated mesh with its maps back to the authored polygons.
+
+    Attributes
+    ----------
+    points : (n, 3) float64 array, mesh-local scene units.
+    triangles : (m, 3) int64 array of point indices, right-handed.
+    tri_face : (m,) int64 array, the authored face each triangle comes from.
+    tri_corner : (m, 3) int64 array, the face-vertex index (into ``face_vertex_indices``, the index
+        of faceVarying data) of each triangle corner.
+    face_vertex_counts, face_vertex_indices : the authored topology.
+    face_offsets : (F,) int64, first face-vertex index of each face.
+    edges : (e, 2) int64, unique edges ``(tail, head)``, ``tail < head``.
+    tri_edges, tri_edge_sign : (m, 3) arrays, see the module docstring.
+    vertex_component : (n,) int64, connected component of every point (unused points get their own).
+    n_components : number of components.
+    left_handed : whether the authored orientation was ``leftHanded``.
+    dropped_triangles : how many triangles were dropped as degenerate (a repeated point index) or as
+        duplicates of another triangle.
+    """
+
+    points: np.ndarray
+    triangles: np.ndarray
+    tri_face: np.ndarray
+    tri_corner: np.ndarray
+    face_vertex_counts: np.ndarray
+    face_vertex_indices: np.ndarray
+    face_offsets: np.ndarray
+    edges: np.ndarray
+    tri_edges: np.ndarray
+    tri_edge_sign: np.ndarray
+    vertex_component: np.ndarray
+    n_components: int
+    left_handed: bool = False
+    dropped_triangles: int = 0
+
+    @property
+    def n_points(self) -> int:
+        return len(self.points)
+
+    @property
+    def n_faces(self) -> int:
+        return len(self.face_vertex_counts)
+
+    @property
+    def n_edges(self) -> int:
+        return len(self.edges)
+
+    @property
+    def triangle_component(self) -> np.ndarray:
+        """(m,) component of every triangle."""
+        return self.vertex_component[self.triangles[:, 0]]
+
+    def with_points(self, points: np.ndarray) -> "TriMesh":
+        """The same topology on other point positions (a deformed frame)."""
+        points = np.asarray(points, dtype=np.float64)
+        if points.shape != self.points.shape:
+            raise TopologyError(
+                f"points changed size over time ({len(points)} instead of {len(self.points)})")
+        return TriMesh(**{**self.__dict__, "points": points})
+
+
+def fan_triangulate(face_vertex_counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Fan-triangulate polygons given only their vertex counts.
+
+    Returns ``(tri_face, tri_corner)``: for each triangle its face and its three face-vertex indices
+    ``(first, first + k, first + k + 1)``. Faces with fewer than three vertices give no triangle.
+    """
+    counts = np.asarray(face_vertex_counts, dtype=np.int64)
+    offsets = np.cumsum(counts) - counts
+    per_face = np.maximum(counts - 2, 0)
+    tri_face = np.repeat(np.arange(len(counts), dtype=np.int64), per_face)
+    k = np.arange(len(tri_face), dtype=np.int64) - np.repeat(np.cumsum(per_face) - per_face, per_face)
+    first = offsets[tri_face]
+    tri_corner = np.stack([first, first + k + 1, first + k + 2], axis=1)
+    return tri_face, tri_corner
+
+
+def build_trimesh(points, face_vertex_counts, face_vertex_indices, *, left_handed: bool = False) -> TriMesh:
+    """Triangulate a polygon mesh and build its edges, edge signs and components.
+
+    Parameters
+    ----------
+    points : (n, 3) array-like, scene units.
+    face_vertex_counts : (F,) int array-like.
+    face_vertex_indices : (K,) int array-like, ``K = sum(face_vertex_counts)``.
+    left_handed : reverse the winding of every triangle (USD ``orientation = "leftHanded"``).
+
+    Raises
+    ------
+    TopologyError
+        Inconsistent counts and indices, indices out of range, no usable face, or an edge shared by
+        more than two triangles (non-manifold).
+    """
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    counts = np.asarray(face_vertex_counts, dtype=np.int64).ravel()
+    indices = np.asarray(face_vertex_indices, dtype=np.int64).ravel()
+    n = len(points)
+    if counts.size and counts.min() < 0:
+        raise TopologyError("faceVertexCounts has a negative count")
+    if int(counts.sum()) != len(indices):
+        raise TopologyError(
+            f"faceVertexCounts sums to {int(counts.sum())} but faceVertexIndices has {len(indices)} entries")
+    if indices.size and (indices.min() < 0 or indices.max() >= n):
+        raise TopologyError(f"faceVertexIndices refers to points outside 0..{n - 1}")
+
+    tri_face, tri_corner = fan_triangulate(counts)
+    if left_handed:
+        tri_corner = tri_corner[:, [0, 2, 1]]
+    triangles = indices[tri_corner]
+
+    # Topologically degenerate (a point used twice) and duplicated triangles carry no area of their own.
+    repeated = ((triangles[:, 0] == triangles[:, 1]) | (triangles[:, 1] == triangles[:, 2])
+                | (triangles[:, 2] == triangles[:, 0]))
+    keep = ~repeated
+    if keep.any():
+        key = np.sort(triangles, axis=1)
+        _, first = np.unique(key[keep], axis=0, return_index=True)
+        unique_mask = np.zeros(int(keep.sum()), dtype=bool)
+        unique_mask[first] = True
+        keep[np.flatnonzero(keep)] = unique_mask
+    dropped = int(len(triangles) - keep.sum())
+    tri_face, tri_corner, triangles = tri_face[keep], tri_corner[keep], triangles[keep]
+    if len(triangles) == 0:
+        raise TopologyError("the mesh has no face with three or more distinct points")
+
+    half_tail = triangles.ravel()
+    half_head = triangles[:, [1, 2, 0]].ravel()
+    low, high = np.minimum(half_tail, half_head), np.maximum(half_tail, half_head)
+    key = low * n + high
+    unique_keys, edge_of_half, uses = np.unique(key, return_inverse=True, return_counts=True)
+    edges = np.stack([unique_keys // n, unique_keys % n], axis=1)
+    if uses.max() > 2:
+        bad = edges[np.argmax(uses)]
+        raise TopologyError(
+            f"non-manifold edge between points {bad[0]} and {bad[1]} "
+            f"({uses.max()} faces share it; split the mesh there)")
+    tri_edges = edge_of_half.reshape(-1, 3)
+    tri_edge_sign = np.where(half_tail < half_head, 1, -1).reshape(-1, 3).astype(np.int8)
+
+    adjacency = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    n_components, vertex_component = connected_components(adjacency, directed=False)
+
+    return TriMesh(
+        points=points, triangles=triangles, tri_face=tri_face, tri_corner=tri_corner,
+        face_vertex_counts=counts, face_vertex_indices=indices,
+        face_offsets=np.cumsum(counts) - counts, edges=edges, tri_edges=tri_edges,
+        tri_edge_sign=tri_edge_sign, vertex_component=vertex_component.astype(np.int64),
+        n_components=int(n_components), left_handed=bool(left_handed), dropped_triangles=dropped)

@@ -1,0 +1,63 @@
+"""Every USD name the package reads or writes, in one place (SPEC §2 and §5).
+
+Other tools rely on these names: never spell one of them anywhere else.
+"""
+
+# Schemas ---------------------------------------------------------------------------------------
+HAIR_FIELD_API = "HairFieldAPI"
+HAIR_FIELD_API_TYPE = "UsdHairFieldHairFieldAPI"
+REGION_API = "HairFieldRegionAPI"
+REGION_API_TYPE = "UsdHairFieldHairFieldRegionAPI"
+HAIR_TYPE_API = "HairTypeAPI"
+HAIR_TYPE_API_TYPE = "UsdHairFieldHairTypeAPI"
+
+# HairFieldAPI properties on the Mesh ---------------------------------------------------------------
+VERTEX_CONSTRAINT = "primvars:hairfield:vertexConstraint"   # float[], vertex
+EDGE_CONSTRAINT = "primvars:hairfield:edgeConstraint"       # float[], faceVarying
+EDGE_WEIGHT_PRIMVAR = "primvars:hairfield:edgeWeight"       # float[], faceVarying, optional
+FACE_CONSTRAINT = "primvars:hairfield:faceConstraint"       # float[], uniform
+DENSITY_PRIMVAR = "primvars:hairfield:density"              # float[], hairs/mm², any interpolation
+PRESET = "hairfield:preset"
+COUNT = "hairfield:count"
+SEED = "hairfield:seed"
+EDGE_WEIGHT = "hairfield:edgeWeight"
+LIFT_ANGLE = "hairfield:liftAngle"
+LENGTH_SCALE = "hairfield:lengthScale"
+REGION_BLEND = "hairfield:regionBlend"
+BAKE_DIRECTION_MAP = "hairfield:bakeDirectionMap"
+DIRECTION_MAP_RESOLUTION = "hairfield:directionMapResolution"
+OUTPUT = "hairfield:output"
+DIRECTION_MAP = "hairfield:directionMap"
+DENSITY_MAP = "hairfield:densityMap"
+
+# HairFieldRegionAPI on GeomSubsets ----------------------------------------------------------------
+REGION_FAMILY = "hairfield:regions"
+REGION_DENSITY = "hairfield:density"
+
+# HairTypeAPI:<name> on the Mesh: "hairtype:<name>:<field>" ----------------------------------------
+HAIR_TYPE_NAMESPACE = "hairtype"
+HAIR_TYPE_FIELDS = ("fraction", "lengthMean", "lengthStdDev", "diameterMean", "diameterStdDev",
+                    "bends", "bendAngle", "tipTaper")
+
+
+def hair_type_attr(name: str, field: str) -> str:
+    """``hairtype:<name>:<field>``, the attribute of one HairTypeAPI instance."""
+    return f"{HAIR_TYPE_NAMESPACE}:{name}:{field}"
+
+
+# Output (SPEC §5) ----------------------------------------------------------------------------------
+HAIR_SUFFIX = "_hair"
+CURVES = "curves"
+CURVES_CHUNK = "curves_{:04d}"
+GUIDES = "field"
+HAIR_TYPE = "primvars:hairType"              # token[], uniform
+HAIR_TYPE_ID = "primvars:hairTypeId"         # int[], uniform
+ROOT_FACE = "primvars:hairfield:rootFace"    # int[], uniform
+ROOT_TRIANGLE = "primvars:hairfield:rootTriangle"        # int3[], uniform
+ROOT_BARYCENTRIC = "primvars:hairfield:rootBarycentric"  # float3[], uniform
+ROOT_DIRECTION = "primvars:hairfield:rootDirection"      # vector3f[], uniform
+ST = "primvars:st"
+DISPLAY_COLOR = "primvars:displayColor"
+
+# Validation ----------------------------------------------------------------------------------------
+VALIDATOR_KEYWORD = "hairfield"
