@@ -4,6 +4,7 @@ Other tools rely on these names: never spell one of them anywhere else.
 """
 
 # Schemas ---------------------------------------------------------------------------------------
+PLUGIN_NAME = "usdHairField"          # "Name" of the plugin in plugInfo.json
 HAIR_FIELD_API = "HairFieldAPI"
 HAIR_FIELD_API_TYPE = "UsdHairFieldHairFieldAPI"
 REGION_API = "HairFieldRegionAPI"
@@ -38,6 +39,7 @@ REGION_DENSITY = "hairfield:density"
 HAIR_TYPE_NAMESPACE = "hairtype"
 HAIR_TYPE_FIELDS = ("fraction", "lengthMean", "lengthStdDev", "diameterMean", "diameterStdDev",
                     "bends", "bendAngle", "tipTaper")
+HAIR_TYPE_COLOR = "color"             # color3f, display colour of the type (not a scalar field)
 
 
 def hair_type_attr(name: str, field: str) -> str:

@@ -1,0 +1,176 @@
+"""usdhair: grow hair on the USD meshes that carry HairFieldAPI, and inspect or validate the result.
+
+  usdhair process shot.usda            writes shot.hair.usdc and shot.groomed.usda beside it
+  usdhair validate asset.usda          the publish-hook check (exit 1 on errors)
+  usdhair inspect shot.groomed.usda    hairs per mesh, type and region; densities; lengths
+  usdhair preview shot.groomed.usda -o shot.png
+  usdhair plugin-path                  the folder to put on PXR_PLUGINPATH_NAME
+
+Exit codes: 0 success, 1 validation errors, 2 bad usage or unreadable/invalid input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+
+EXIT_OK, EXIT_INVALID, EXIT_USAGE = 0, 1, 2
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="usdhair", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--debug", action="store_true", help="show tracebacks and debug logging")
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    process = commands.add_parser("process", help="grow the hair of every groomed mesh in a file")
+    process.add_argument("input", help="the shot or asset (.usd, .usda, .usdc)")
+    process.add_argument("-o", "--output", metavar="HAIR_LAYER",
+                         help="the hair layer to write (default: <input stem>.hair.usdc beside the input); "
+                              "the groomed layer is written beside it")
+    process.add_argument("--bake-maps", action="store_true", help="bake direction maps (needs primvars:st)")
+    process.add_argument("--map-format", choices=("exr", "png", "tif"), default="exr")
+    process.add_argument("--method", choices=("field", "wind"), default="field",
+                         help="field: the paper's method; wind: its control experiment")
+    process.add_argument("--wind", metavar="X,Y,Z", type=_vector,
+                         help="world-space wind direction for --method wind (default: down)")
+    process.add_argument("--rest-frame", type=float, metavar="TIME",
+                         help="time code of the rest pose of deforming meshes (default: first sample)")
+    process.add_argument("--max-hairs", type=int, metavar="N", help="refuse coats above N hairs per mesh")
+    process.add_argument("--jobs", "-j", type=int, default=1, metavar="N",
+                         help="worker processes (the output does not depend on it)")
+    process.add_argument("--quiet", "-q", action="store_true", help="no progress or informational lines")
+
+    validate = commands.add_parser("validate", help="check a file for problems (exit 1 on errors)")
+    validate.add_argument("input")
+    validate.add_argument("--quiet", "-q", action="store_true")
+
+    inspect = commands.add_parser("inspect", help="report what a groomed file holds")
+    inspect.add_argument("input")
+    inspect.add_argument("--quiet", "-q", action="store_true")
+
+    preview = commands.add_parser("preview", help="software render of the hair to a picture")
+    preview.add_argument("input")
+    preview.add_argument("-o", "--output", required=True, metavar="PICTURE", help="e.g. preview.png")
+    preview.add_argument("--color-by", choices=("type", "direction"), default="type")
+    preview.add_argument("--size", type=_size, default=(800, 600), metavar="WxH")
+    preview.add_argument("--frame", type=float, metavar="TIME")
+    preview.add_argument("--quiet", "-q", action="store_true")
+
+    commands.add_parser("plugin-path", help="print the folder for PXR_PLUGINPATH_NAME")
+    return parser
+
+
+def _vector(text: str):
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y,Z, got {text!r}") from None
+    if len(values) != 3 or not any(values):
+        raise argparse.ArgumentTypeError(f"expected a non-zero X,Y,Z, got {text!r}")
+    return values
+
+
+def _size(text: str):
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT, got {text!r}") from None
+    if width <= 0 or height <= 0:
+        raise argparse.ArgumentTypeError(f"expected a positive size, got {text!r}")
+    return width, height
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "jobs", 1) < 1:
+        parser.error("--jobs must be at least 1")
+    if getattr(args, "wind", None) and args.method != "wind":
+        parser.error("--wind needs --method wind")
+    _configure_logging(quiet=getattr(args, "quiet", False), debug=args.debug)
+    from .errors import HairFieldError
+
+    try:
+        return COMMANDS[args.command](args)
+    except HairFieldError as exc:
+        if args.debug:
+            raise
+        print(f"usdhair: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("usdhair: interrupted; nothing was written", file=sys.stderr)
+        return 130
+
+
+def _process(args) -> int:
+    from .pipeline import process
+
+    result = process(args.input, args.output, bake_maps=args.bake_maps, map_format=args.map_format,
+                     method=args.method, max_hairs=args.max_hairs, rest_frame=args.rest_frame,
+                     wind_direction=args.wind, jobs=args.jobs, progress=not args.quiet)
+    log = logging.getLogger("usd_hairfield")
+    for mesh in result.meshes:
+        log.info("%s: %d hairs → %s", mesh.mesh_path, mesh.hairs, mesh.hair_path)
+    log.info("wrote %s and %s", result.hair_layer, result.groomed_layer)
+    return EXIT_OK
+
+
+def _validate(args) -> int:
+    from .validation import validate
+
+    problems = validate(args.input)
+    for problem in problems:
+        print(problem)
+    errors = [p for p in problems if p.is_error]
+    if not problems:
+        logging.getLogger("usd_hairfield").info("%s: no problems", args.input)
+    return EXIT_INVALID if errors else EXIT_OK
+
+
+def _inspect(args) -> int:
+    from .inspect import inspect_file
+
+    print(inspect_file(args.input))
+    return EXIT_OK
+
+
+def _preview(args) -> int:
+    from .preview import render_preview
+
+    width, height = args.size
+    path = render_preview(args.input, args.output, color_by=args.color_by, width=width, height=height,
+                          frame=args.frame)
+    logging.getLogger("usd_hairfield").info("wrote %s", path)
+    return EXIT_OK
+
+
+def _plugin_path(args) -> int:
+    from .schema.plugin import plugin_path
+
+    print(plugin_path())
+    return EXIT_OK
+
+
+COMMANDS = {"process": _process, "validate": _validate, "inspect": _inspect, "preview": _preview,
+            "plugin-path": _plugin_path}
+
+
+def _configure_logging(*, quiet: bool, debug: bool) -> None:
+    level = logging.DEBUG if debug else logging.WARNING if quiet else logging.INFO
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("usdhair: %(levelname)s: %(message)s"))
+    logger = logging.getLogger("usd_hairfield")
+    logger.handlers[:] = [handler]
+    logger.setLevel(level)
+    logger.propagate = False
+
+
+def run() -> None:
+    """Console-script entry point."""
+    sys.exit(main())
+
+
+if __name__ == "__main__":
+    run()

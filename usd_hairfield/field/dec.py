@@ -1,0 +1,127 @@
+"""Discrete exterior calculus operators on a :class:`~usd_hairfield.mesh.topology.TriMesh`.
+
+Exterior derivatives are ``scipy.sparse`` CSR matrices; the diagonal Hodge stars are returned as
+1-D float64 arrays (their diagonals), which is how the solver uses them (``star1[:, None] * A``).
+
+References: M. Desbrun, E. Kanso, Y. Tong, "Discrete differential forms for computational modeling"
+(SIGGRAPH 2006 course); M. Fisher, P. Schröder, M. Desbrun, H. Hoppe, "Design of tangent vector
+fields", ACM TOG 26(3), 2007 (the operators of the paper's Equation 1).
+
+Degenerate triangles (``geometry.valid_triangles`` false) contribute nothing to the stars: their ⋆2
+entry is 0 and their cotangent terms are 0, so no operator is ever inf or NaN.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import sparse
+
+from ..mesh import geometry
+from ..mesh.topology import TriMesh
+
+#: Dual areas below this fraction of the mean dual area are clamped to it, so ⋆0⁻¹ stays finite at
+#: points that touch only degenerate triangles (or none).
+MIN_DUAL_AREA_FRACTION = 1e-12
+
+
+def d0(mesh: TriMesh) -> sparse.csr_matrix:
+    """Exterior derivative on 0-forms (the signed edge–vertex incidence).
+
+    Returns
+    -------
+    (e, n) CSR matrix, +1 at each edge's head and −1 at its tail (``mesh.edges`` is ``(tail, head)``).
+    """
+    e = mesh.n_edges
+    rows = np.repeat(np.arange(e), 2)
+    values = np.tile([-1.0, 1.0], e)
+    return sparse.csr_matrix((values, (rows, mesh.edges.ravel())), shape=(e, mesh.n_points))
+
+
+def d1(mesh: TriMesh) -> sparse.csr_matrix:
+    """Exterior derivative on 1-forms (the signed triangle–edge incidence).
+
+    Returns
+    -------
+    (m, e) CSR matrix: ``tri_edge_sign[t, k]`` at ``(t, tri_edges[t, k])``, so that ``d1 @ c`` is the
+    circulation of ``c`` counter-clockwise about each triangle's right-handed normal.
+    """
+    m = len(mesh.triangles)
+    rows = np.repeat(np.arange(m), 3)
+    return sparse.csr_matrix((mesh.tri_edge_sign.ravel().astype(np.float64), (rows, mesh.tri_edges.ravel())),
+                             shape=(m, mesh.n_edges))
+
+
+def corner_cotangents(mesh: TriMesh, valid: np.ndarray | None = None) -> np.ndarray:
+    """(m, 3) cotangent of the angle at each triangle corner, 0 on degenerate triangles (dimensionless)."""
+    valid = geometry.valid_triangles(mesh) if valid is None else valid
+    p = mesh.points[mesh.triangles]
+    a = p[:, [1, 2, 0]] - p                      # corner k → corner k+1
+    b = p[:, [2, 0, 1]] - p                      # corner k → corner k+2
+    dot = np.einsum("tki,tki->tk", a, b)
+    cross = np.linalg.norm(np.cross(a, b), axis=2)
+    return np.divide(dot, cross, out=np.zeros_like(dot), where=valid[:, None] & (cross > 0))
+
+
+def star0(mesh: TriMesh, areas: np.ndarray | None = None) -> np.ndarray:
+    """Hodge star on 0-forms: the barycentric dual area of every point.
+
+    Returns
+    -------
+    (n,) float64, scene units²: a third of the area of each valid triangle around the point, clamped
+    below to ``MIN_DUAL_AREA_FRACTION`` × the mean so that ``1 / star0`` is always finite.
+    """
+    areas = geometry.triangle_areas(mesh) if areas is None else areas
+    valid = geometry.valid_triangles(mesh, areas)
+    third = np.where(valid, areas, 0.0) / 3.0
+    dual = np.bincount(mesh.triangles.ravel(), weights=np.repeat(third, 3), minlength=mesh.n_points)
+    floor = MIN_DUAL_AREA_FRACTION * max(dual.mean(), np.finfo(np.float64).tiny)
+    return np.maximum(dual, floor)
+
+
+def star1(mesh: TriMesh, valid: np.ndarray | None = None) -> np.ndarray:
+    """Hodge star on 1-forms: the cotangent weight of every edge.
+
+    Returns
+    -------
+    (e,) float64, dimensionless: ``(cot α + cot β) / 2`` over the angles opposite the edge (one term on
+    a boundary edge). Negative for obtuse pairs and zero on, e.g., a square's diagonal; never inverted.
+    """
+    cot = corner_cotangents(mesh, valid)
+    # The angle at corner k is opposite the edge from corner k+1 to corner k+2, i.e. tri_edges[:, k+1].
+    opposite_edge = mesh.tri_edges[:, [1, 2, 0]]
+    return 0.5 * np.bincount(opposite_edge.ravel(), weights=cot.ravel(), minlength=mesh.n_edges)
+
+
+def star2(mesh: TriMesh, areas: np.ndarray | None = None) -> np.ndarray:
+    """Hodge star on 2-forms: one over each triangle's area.
+
+    Returns
+    -------
+    (m,) float64, 1 / scene units²; 0 on degenerate triangles.
+    """
+    areas = geometry.triangle_areas(mesh) if areas is None else areas
+    valid = geometry.valid_triangles(mesh, areas)
+    return np.divide(1.0, areas, out=np.zeros_like(areas), where=valid)
+
+
+def cotangent_laplacian(mesh: TriMesh) -> sparse.csr_matrix:
+    """(n, n) positive semi-definite cotangent Laplacian ``L = d0ᵀ ⋆1 d0`` (dimensionless).
+
+    It is the P1 finite-element stiffness matrix, so it is PSD even with obtuse triangles; its kernel
+    is the constants on each connected component.
+    """
+    D0 = d0(mesh)
+    return (D0.T @ sparse.diags(star1(mesh)) @ D0).tocsr()
+
+
+def hodge_laplacian1(mesh: TriMesh) -> sparse.csr_matrix:
+    """(e, e) ``M = d1ᵀ ⋆2 d1 + ⋆1 d0 ⋆0⁻¹ d0ᵀ ⋆1``, the weak Hodge Laplacian of Fisher et al. (Eq. 1).
+
+    Both terms have the form ``Bᵀ D B`` with ``D ≥ 0``, so M is PSD whatever the signs of ⋆1.
+    Units: 1 / scene units².
+    """
+    areas = geometry.triangle_areas(mesh)
+    D1 = d1(mesh)
+    B = sparse.diags(star1(mesh)) @ d0(mesh)
+    return (D1.T @ sparse.diags(star2(mesh, areas)) @ D1
+            + B @ sparse.diags(1.0 / star0(mesh, areas)) @ B.T).tocsr()

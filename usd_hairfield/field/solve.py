@@ -1,0 +1,248 @@
+"""The paper's Equation 1: the constrained 1-form (Fisher et al. 2007, eq. 6; SPEC §3).
+
+    (M + Zᵀ W Z) c = ⋆1 d0 s + d1ᵀ ⋆2 r + Zᵀ W c_z,     M = d1ᵀ ⋆2 d1 + ⋆1 d0 ⋆0⁻¹ d0ᵀ ⋆1
+
+Units convention (what :class:`~usd_hairfield.field.constraints.FieldConstraints` values mean)
+----------------------------------------------------------------------------------------------
+Solving Equation 1 minimises, up to a constant,
+
+    ‖d0ᵀ⋆1 c − ⋆0 s‖²_{⋆0⁻¹} + ‖d1 c − r‖²_{⋆2} + Σ_e W_e (c_e − c_z,e)²,
+
+so the discrete divergence ``d0ᵀ ⋆1 c`` (the net flux of ``c`` *into* each dual cell) is driven towards
+``⋆0 s`` and the circulation ``d1 c`` about each triangle towards ``r``.
+
+* ``vertex`` is an **integrated** divergence (a flux, dimensionless): ``s = ⋆0⁻¹ · vertex``. The exact
+  part is ``c = d0 α`` with ``L α = vertex − ⋆0 · mean`` (``L = d0ᵀ ⋆1 d0``; the area-weighted mean is
+  removed per component because a closed surface cannot hold a net source). ``vertex > 0`` makes ``α`` a
+  local maximum, the field flows in: a sink.
+* ``triangle`` is an **integrated** circulation (dimensionless): ``r = triangle`` as is, so
+  ``d1 c ≈ r`` (area-weighted mean removed on a closed component); ``> 0`` turns counter-clockwise
+  about the right-handed normal.
+* Both are invariant under scaling (⋆1 is dimensionless, ⋆0 and 1/⋆2 scale alike) and converge under
+  subdivision (a point source of total flux q gives ``α ≈ q log r / 2π`` at any resolution), so a
+  source plus a vortex gives a spiral of the same pitch at any resolution and scale.
+* ``edge_value`` g is the wanted tangential component ``u · t`` along the edge (tail → head) measured
+  as if the edge's connected component were scaled to **unit area**; ``edge_weight`` is the user's W
+  (per unit length of constrained curve, same units). With ``L_ref = sqrt(component area)`` and ``h_e``
+  the edge length, in unit-area units ``c_z,e = g_e h_e / L_ref`` and the penalty
+  ``Σ_e W (c_e − c_z,e)² L_ref / h_e ≈ W ∫_curve (u·t − g)² dl``, a line integral that converges
+  under subdivision, while ``cᵀ M c`` becomes ``L_ref² cᵀ M c``. We keep M in scene units and divide
+  the penalty by ``L_ref²`` instead: ``W_e = W / (L_ref h_e)``, ``c_z,e = g_e h_e / L_ref``.
+  With W = 10 (the schema default) and g = ±1 an edge line dominates the field within about a tenth of
+  the component's size while a unit source elsewhere still shows (see the tests).
+
+M is PSD (both terms are ``Bᵀ D B`` with ``D ≥ 0``, whatever the signs of ⋆1) and singular on
+surfaces with harmonic 1-forms (genus > 0, several boundary loops): ``REGULARISATION`` × mean(diag M)
+on the diagonal picks the solution without a harmonic part unless edge constraints ask for one.
+
+Methods
+-------
+``"direct"``  SuperLU of the regularised Equation 1 (COLAMD ordering; MMD_AT_PLUS_A is pathological on
+    this system). The reference; used up to ``DIRECT_MAX_EDGES``.
+``"split"``   Without edge constraints Equation 1 decouples into two scalar problems (no inverse of ⋆1
+    anywhere, so zero/negative cot weights are fine): a particular solution ``c₁ = D d1ᵀ γ`` of
+    ``d1 c₁ = r`` with ``(d1 D d1ᵀ) γ = r`` and any positive diagonal D (⋆1⁻¹ clamped: exact when every
+    weight is positive), then ``c = c₁ + d0 α`` with ``L α = vertex − d0ᵀ ⋆1 c₁``. This satisfies both
+    equations of the Hodge decomposition exactly, so it equals the direct solve on genus-0 surfaces.
+``"cg"``      Conjugate gradients on Equation 1 (Jacobi preconditioner) started from the split solution
+    of the vertex and triangle constraints, so only the edges' pull has to be iterated.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import sparse
+from scipy.sparse.csgraph import connected_components
+from scipy.sparse.linalg import LinearOperator, cg, splu
+
+from ..errors import ConstraintError
+from ..mesh import geometry
+from ..mesh.topology import TriMesh
+from . import dec
+from .constraints import FieldConstraints
+
+#: Diagonal shift of M, relative to its mean diagonal, that removes the harmonic null space.
+REGULARISATION = 1e-10
+#: Meshes up to this many edges are solved directly (about 0.6 s at 30k edges on 2 cores).
+DIRECT_MAX_EDGES = 40_000
+#: Scalar Poisson problems up to this size are factorised; larger ones use preconditioned CG.
+SCALAR_DIRECT_MAX = 250_000
+#: Relative residual at which the iterative solves stop.
+CG_RTOL = 1e-9
+#: The positive clamp of ⋆1 in the split's particular solution, relative to the mean |⋆1|.
+STAR1_FLOOR = 0.05
+
+METHODS = ("auto", "direct", "split", "cg")
+
+
+def check_constraints(mesh: TriMesh, constraints: FieldConstraints) -> None:
+    """Raise :class:`ConstraintError` when a constraint array has the wrong size or is not finite."""
+    expected = {"vertex": mesh.n_points, "triangle": len(mesh.triangles),
+                "edge_value": mesh.n_edges, "edge_weight": mesh.n_edges}
+    for name, size in expected.items():
+        values = np.asarray(getattr(constraints, name))
+        if values.shape != (size,):
+            raise ConstraintError(f"field constraint '{name}' has shape {values.shape}, expected ({size},)")
+        if not np.isfinite(values).all():
+            raise ConstraintError(f"field constraint '{name}' has non-finite values")
+    if (np.asarray(constraints.edge_weight) < 0).any():
+        raise ConstraintError("field constraint 'edge_weight' has negative weights")
+
+
+def unconstrained_components(mesh: TriMesh, constraints: FieldConstraints) -> tuple[int, ...]:
+    """Ids of the connected components that carry triangles but no non-zero constraint at all."""
+    k = mesh.n_components
+    active = np.bincount(mesh.vertex_component, weights=np.abs(constraints.vertex), minlength=k)
+    active += np.bincount(mesh.triangle_component, weights=np.abs(constraints.triangle), minlength=k)
+    pull = np.abs(constraints.edge_weight * constraints.edge_value)
+    active += np.bincount(mesh.vertex_component[mesh.edges[:, 0]], weights=pull, minlength=k)
+    has_triangles = np.bincount(mesh.triangle_component, minlength=k) > 0
+    return tuple(int(i) for i in np.flatnonzero(has_triangles & (active == 0)))
+
+
+def edge_penalty(mesh: TriMesh, constraints: FieldConstraints) -> tuple[np.ndarray, np.ndarray]:
+    """The edge constraints in scene units: the diagonal of ``Zᵀ W Z`` and ``c_z``.
+
+    Returns
+    -------
+    weight : (e,) float64, ``W / (L_ref h_e)`` in 1 / scene units² (0 where unconstrained).
+    target : (e,) float64, ``g h_e / L_ref``, the wanted 1-form value (dimensionless).
+    """
+    component_length = np.sqrt(geometry.component_areas(mesh))
+    reference = component_length[mesh.vertex_component[mesh.edges[:, 0]]]
+    reference = np.where(reference > 0, reference, 1.0)
+    p = mesh.points[mesh.edges]
+    # A collapsed edge keeps a finite weight: it can only pin its own (zero-length) 1-form value.
+    length = np.maximum(np.linalg.norm(p[:, 1] - p[:, 0], axis=1), 1e-9 * reference)
+    weight = np.asarray(constraints.edge_weight, dtype=np.float64) / (reference * length)
+    target = np.asarray(constraints.edge_value, dtype=np.float64) * length / reference
+    return weight, target
+
+
+def equation1(mesh: TriMesh, constraints: FieldConstraints) -> tuple[sparse.csr_matrix, np.ndarray]:
+    """The regularised system matrix ``M + Zᵀ W Z + εI`` (e × e, CSR) and right-hand side (e,)."""
+    areas = geometry.triangle_areas(mesh)
+    star0, star1, star2 = dec.star0(mesh, areas), dec.star1(mesh), dec.star2(mesh, areas)
+    D0, D1 = dec.d0(mesh), dec.d1(mesh)
+    weight, target = edge_penalty(mesh, constraints)
+    B = sparse.diags(star1) @ D0
+    M = (D1.T @ sparse.diags(star2) @ D1 + B @ sparse.diags(1.0 / star0) @ B.T).tocsr()
+    shift = REGULARISATION * max(M.diagonal().mean(), np.finfo(np.float64).tiny)
+    A = (M + sparse.diags(weight + shift)).tocsr()
+    rhs = B @ (constraints.vertex / star0) + D1.T @ (star2 * constraints.triangle) + weight * target
+    return A, rhs
+
+
+def solve_direct(mesh: TriMesh, constraints: FieldConstraints) -> np.ndarray:
+    """(e,) the 1-form from a sparse LU of Equation 1: the reference solution."""
+    A, rhs = equation1(mesh, constraints)
+    return splu(A.tocsc(), permc_spec="COLAMD").solve(rhs)
+
+
+def _grounded_solve(A: sparse.csr_matrix, rhs: np.ndarray, ground: np.ndarray) -> np.ndarray:
+    """Solve a PSD system whose kernel is the constants on some groups of unknowns.
+
+    ``ground`` holds one unknown of each such group (its rhs must sum to 0 over the group). Adding to
+    their diagonal makes the matrix definite without changing the solution up to a constant per group:
+    the group's rows sum to zero, so the grounded unknown ends up 0.
+    """
+    scale = max(np.abs(A.diagonal()).mean(), np.finfo(np.float64).tiny)
+    shift = np.zeros(A.shape[0])
+    shift[ground] = scale
+    A = (A + sparse.diags(shift)).tocsc()
+    if A.shape[0] <= SCALAR_DIRECT_MAX:
+        return splu(A, permc_spec="MMD_AT_PLUS_A").solve(rhs)
+    return _jacobi_cg(A.tocsr(), rhs)
+
+
+def _jacobi_cg(A: sparse.csr_matrix, rhs: np.ndarray, x0: np.ndarray | None = None) -> np.ndarray:
+    diagonal = A.diagonal()
+    jacobi = LinearOperator(A.shape, matvec=lambda x: x / diagonal, dtype=np.float64)
+    x, _ = cg(A, rhs, x0=x0, rtol=CG_RTOL, maxiter=20 * int(np.sqrt(A.shape[0])) + 1000, M=jacobi)
+    return x
+
+
+def _graph_groups(A: sparse.csr_matrix) -> tuple[np.ndarray, int]:
+    """Connected components of the graph of a matrix's non-zero off-diagonal entries."""
+    off = A - sparse.diags(A.diagonal())
+    off.eliminate_zeros()
+    n_groups, groups = connected_components(off, directed=False)
+    return groups, n_groups
+
+
+def solve_split(mesh: TriMesh, constraints: FieldConstraints) -> np.ndarray:
+    """(e,) the 1-form of vertex and triangle constraints from two scalar Poisson solves.
+
+    Edge constraints are ignored here (``solve_cg`` adds them); see the module docstring.
+    """
+    areas = geometry.triangle_areas(mesh)
+    valid = geometry.valid_triangles(mesh, areas)
+    star0, star1 = dec.star0(mesh, areas), dec.star1(mesh, valid)
+    D0 = dec.d0(mesh)
+    c1 = np.zeros(mesh.n_edges)
+
+    triangle = np.where(valid, constraints.triangle, 0.0)
+    if np.any(triangle != 0):
+        D1 = dec.d1(mesh)[np.flatnonzero(valid)]
+        floor = STAR1_FLOOR * max(np.abs(star1).mean(), np.finfo(np.float64).tiny)
+        D = 1.0 / np.maximum(star1, floor)
+        K = (D1 @ sparse.diags(D) @ D1.T).tocsr()
+        groups, n_groups = _graph_groups(K)
+        # A closed group cannot hold a net circulation: remove its area-weighted mean (as Eq. 1 does).
+        uses = np.bincount(mesh.tri_edges[valid].ravel(), minlength=mesh.n_edges)
+        open_group = np.zeros(n_groups, dtype=bool)
+        open_group[groups[(uses[mesh.tri_edges[valid]] == 1).any(axis=1)]] = True
+        a = areas[valid]
+        r = triangle[valid]
+        mean = np.bincount(groups, weights=r, minlength=n_groups) / np.bincount(groups, weights=a,
+                                                                                minlength=n_groups)
+        r = r - np.where(open_group, 0.0, mean)[groups] * a
+        first = np.unique(groups, return_index=True)[1]
+        c1 = D * (D1.T @ _grounded_solve(K, r, first[~open_group]))
+
+    L = (D0.T @ sparse.diags(star1) @ D0).tocsr()
+    groups, n_groups = _graph_groups(L)
+    vertex = np.asarray(constraints.vertex, dtype=np.float64)
+    mean = np.bincount(groups, weights=vertex, minlength=n_groups) / np.bincount(groups, weights=star0,
+                                                                                 minlength=n_groups)
+    rhs = vertex - mean[groups] * star0 - D0.T @ (star1 * c1)
+    return c1 + D0 @ _grounded_solve(L, rhs, np.unique(groups, return_index=True)[1])
+
+
+def solve_cg(mesh: TriMesh, constraints: FieldConstraints) -> np.ndarray:
+    """(e,) Equation 1 by Jacobi-preconditioned CG, started from :func:`solve_split`."""
+    A, rhs = equation1(mesh, constraints)
+    return _jacobi_cg(A, rhs, x0=solve_split(mesh, constraints))
+
+
+def solve_one_form(mesh: TriMesh, constraints: FieldConstraints, *, method: str = "auto"
+                   ) -> tuple[np.ndarray, tuple[int, ...]]:
+    """Solve Equation 1 for the 1-form of the field.
+
+    Parameters
+    ----------
+    mesh : the triangle mesh (scene units).
+    constraints : vertex (n,), triangle (m,), edge_value / edge_weight (e,), see the module docstring.
+    method : ``"auto"`` (direct up to ``DIRECT_MAX_EDGES`` edges, else split without edge constraints
+        and CG with them), ``"direct"``, ``"split"`` or ``"cg"``.
+
+    Returns
+    -------
+    one_form : (e,) float64, the integral of the field along each edge (tail → head), finite;
+        exactly 0 on unconstrained components.
+    unconstrained : ids of the components with no constraint (the caller applies the fallback).
+    """
+    if method not in METHODS:
+        raise ValueError(f"unknown field solve method {method!r}; expected one of {METHODS}")
+    check_constraints(mesh, constraints)
+    if method == "auto":
+        if mesh.n_edges <= DIRECT_MAX_EDGES:
+            method = "direct"
+        else:
+            method = "cg" if constraints.has_edges else "split"
+    solver = {"direct": solve_direct, "split": solve_split, "cg": solve_cg}[method]
+    one_form = solver(mesh, constraints)
+    unconstrained = unconstrained_components(mesh, constraints)
+    edge_component = mesh.vertex_component[mesh.edges[:, 0]]
+    one_form = np.where(np.isin(edge_component, unconstrained), 0.0, one_form)
+    return one_form, unconstrained

@@ -1,0 +1,106 @@
+"""What the groom stage is asked for: plain values read from the USD stage by the pipeline.
+
+Every number here is already converted to the units the groom stage works in: lengths in scene
+units, densities in hairs per mm² (the unit of the biology literature), angles in degrees.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Mapping
+
+import numpy as np
+
+INTERPOLATIONS = ("constant", "uniform", "vertex", "faceVarying")
+METHODS = ("field", "wind")
+
+
+@dataclass(frozen=True, eq=False)
+class Region:
+    """A ``HairFieldRegionAPI`` face subset.
+
+    Attributes
+    ----------
+    name : the GeomSubset's name (also matched by region-restricted hair types, e.g. ``snout``).
+    faces : (k,) int array of authored face indices.
+    density : hairs/mm² on those faces.
+    """
+
+    name: str
+    faces: np.ndarray
+    density: float
+
+
+@dataclass(frozen=True, eq=False)
+class DensityPrimvar:
+    """``primvars:hairfield:density`` flattened (indices already applied).
+
+    Attributes
+    ----------
+    values : (k,) float array, hairs/mm²; k = 1, faces, points or face-vertices.
+    interpolation : ``constant``, ``uniform``, ``vertex`` or ``faceVarying``.
+    """
+
+    values: np.ndarray
+    interpolation: str
+
+
+@dataclass(frozen=True, eq=False)
+class CoatRequest:
+    """Everything the groom stage needs besides the mesh and the field.
+
+    Attributes
+    ----------
+    preset : name of a built-in coat (``mouse``, ``grass``), see :mod:`.presets`.
+    count : total number of hairs; 0 = density × area.
+    seed : all randomness derives from it.
+    lift_angle : degrees between the skin and the first segment of every hair.
+    length_scale : factor on every hair length.
+    region_blend : scene units over which region densities blend across a border (0 = hard).
+    mm_per_unit : millimetres per scene unit (``metersPerUnit`` × 1000).
+    regions : the mesh's region subsets; a later region wins where subsets overlap.
+    density : the density primvar, or None for the preset's density.
+    hair_types : ``HairTypeAPI`` instances, name → {field: value}; override or add preset types
+        (fields as in :data:`.presets.TYPE_FIELDS`).
+    method : ``field`` (the paper's method) or ``wind`` (its control experiment).
+    wind_direction : mesh-local direction of the wind for ``method="wind"``.
+    max_hairs : refuse coats with more hairs than this (``--max-hairs``), None = no limit.
+    memory_budget : refuse coats whose estimated memory exceeds this many bytes.
+    """
+
+    preset: str = "mouse"
+    count: int = 0
+    seed: int = 0
+    lift_angle: float = 20.0
+    length_scale: float = 1.0
+    region_blend: float = 0.0
+    mm_per_unit: float = 10.0
+    regions: tuple[Region, ...] = ()
+    density: DensityPrimvar | None = None
+    hair_types: Mapping[str, Mapping[str, float]] = field(default_factory=lambda: MappingProxyType({}))
+    method: str = "field"
+    wind_direction: tuple = (0.0, 0.0, -1.0)
+    max_hairs: int | None = None
+    memory_budget: int = 4 << 30
+
+
+def check_request(request: CoatRequest) -> None:
+    """Raise :class:`~usd_hairfield.errors.InputError` for values no coat can be grown from."""
+    from ..errors import InputError
+
+    if request.method not in METHODS:
+        raise InputError(f"unknown method {request.method!r} (expected one of {', '.join(METHODS)})")
+    if int(request.count) < 0:
+        raise InputError(f"hairfield:count is negative ({request.count})")
+    if not 0.0 < float(request.lift_angle) <= 90.0:
+        raise InputError(f"hairfield:liftAngle must lie in (0, 90] degrees, not {request.lift_angle}")
+    if not (np.isfinite(request.length_scale) and request.length_scale > 0.0):
+        raise InputError(f"hairfield:lengthScale must be positive, not {request.length_scale}")
+    if not (np.isfinite(request.region_blend) and request.region_blend >= 0.0):
+        raise InputError(f"hairfield:regionBlend must be zero or positive, not {request.region_blend}")
+    if not (np.isfinite(request.mm_per_unit) and request.mm_per_unit > 0.0):
+        raise InputError(f"metersPerUnit must be positive (got {request.mm_per_unit} mm per unit)")
+    if request.density is not None and request.density.interpolation not in INTERPOLATIONS:
+        raise InputError(f"primvars:hairfield:density has unsupported interpolation "
+                         f"{request.density.interpolation!r}")

@@ -1,0 +1,119 @@
+"""Write a coat as ``UsdGeom.BasisCurves`` and the field as guide arrows (SPEC §5)."""
+
+from __future__ import annotations
+
+import numpy as np
+from pxr import Gf, Sdf, Usd, UsdGeom, Vt
+
+from ..mesh.topology import TriMesh
+from ..schema import tokens
+
+
+def root_binding(mesh: TriMesh, root_triangle: np.ndarray, root_barycentric: np.ndarray):
+    """Roots in the authored mesh's terms.
+
+    Returns
+    -------
+    face : (h,) int32 authored face of every root.
+    corners : (h, 3) int32 mesh point indices of the root's triangle in the face's winding order.
+    weights : (h, 3) float32 barycentric weights for those points.
+    """
+    order = [0, 2, 1] if mesh.left_handed else [0, 1, 2]  # undo the flip of build_trimesh
+    face_vertices = mesh.tri_corner[root_triangle][:, order]
+    corners = mesh.face_vertex_indices[face_vertices].astype(np.int32)
+    weights = np.asarray(root_barycentric, dtype=np.float32)[:, order]
+    return mesh.tri_face[root_triangle].astype(np.int32), corners, weights
+
+
+def curves_extent(points: np.ndarray, widths: np.ndarray) -> Vt.Vec3fArray:
+    """The extent of curves: their points' bounds grown by half the widest width."""
+    pad = 0.5 * float(widths.max()) if len(widths) else 0.0
+    low, high = points.min(axis=0) - pad, points.max(axis=0) + pad
+    return Vt.Vec3fArray([Gf.Vec3f(*map(float, low)), Gf.Vec3f(*map(float, high))])
+
+
+def _uniform_primvar(primvars: UsdGeom.PrimvarsAPI, name: str, type_name, values):
+    primvar = primvars.CreatePrimvar(name.removeprefix("primvars:"), type_name, UsdGeom.Tokens.uniform)
+    primvar.Set(values)
+    return primvar
+
+
+def define_curves(stage: Usd.Stage, path: str, coat, mesh: TriMesh, *, st: np.ndarray | None = None,
+                  times=()) -> UsdGeom.BasisCurves:
+    """Author one BasisCurves prim holding ``coat`` (a ``groom.Coat``) bound to ``mesh``.
+
+    ``type = linear``, ``wrap = nonperiodic``: the first point of every curve is exactly its root and
+    the sharp bends of zigzag and auchene hairs stay sharp in every renderer. With ``times`` the points
+    are authored as time samples by :func:`set_curve_points` instead of a default value.
+    """
+    curves = UsdGeom.BasisCurves.Define(stage, path)
+    curves.CreateTypeAttr(UsdGeom.Tokens.linear)
+    curves.CreateBasisAttr(UsdGeom.Tokens.bezier)
+    curves.CreateWrapAttr(UsdGeom.Tokens.nonperiodic)
+    curves.CreateCurveVertexCountsAttr(Vt.IntArray.FromNumpy(coat.curve_vertex_counts.astype(np.int32)))
+    widths = coat.widths.astype(np.float32)
+    curves.CreateWidthsAttr(Vt.FloatArray.FromNumpy(widths))
+    curves.SetWidthsInterpolation(UsdGeom.Tokens.vertex)
+    if not times:
+        set_curve_points(curves, coat.points, widths)
+
+    primvars = UsdGeom.PrimvarsAPI(curves)
+    names = np.asarray(coat.type_names, dtype=object)
+    _uniform_primvar(primvars, tokens.HAIR_TYPE, Sdf.ValueTypeNames.TokenArray,
+                     Vt.TokenArray(list(names[coat.type_id])))
+    _uniform_primvar(primvars, tokens.HAIR_TYPE_ID, Sdf.ValueTypeNames.IntArray,
+                     Vt.IntArray.FromNumpy(coat.type_id.astype(np.int32)))
+    face, corners, weights = root_binding(mesh, coat.root_triangle, coat.root_barycentric)
+    _uniform_primvar(primvars, tokens.ROOT_FACE, Sdf.ValueTypeNames.IntArray, Vt.IntArray.FromNumpy(face))
+    _uniform_primvar(primvars, tokens.ROOT_TRIANGLE, Sdf.ValueTypeNames.Int3Array,
+                     Vt.Vec3iArray.FromNumpy(corners))
+    _uniform_primvar(primvars, tokens.ROOT_BARYCENTRIC, Sdf.ValueTypeNames.Float3Array,
+                     Vt.Vec3fArray.FromNumpy(weights))
+    _uniform_primvar(primvars, tokens.ROOT_DIRECTION, Sdf.ValueTypeNames.Vector3fArray,
+                     Vt.Vec3fArray.FromNumpy(coat.root_direction.astype(np.float32)))
+    colors = np.asarray(coat.type_colors, dtype=np.float32)[coat.type_id]
+    _uniform_primvar(primvars, tokens.DISPLAY_COLOR, Sdf.ValueTypeNames.Color3fArray,
+                     Vt.Vec3fArray.FromNumpy(colors))
+    if st is not None:
+        root_st = np.einsum("hc,hcd->hd", coat.root_barycentric, st[coat.root_triangle]).astype(np.float32)
+        _uniform_primvar(primvars, tokens.ST, Sdf.ValueTypeNames.TexCoord2fArray,
+                         Vt.Vec2fArray.FromNumpy(root_st))
+    return curves
+
+
+def set_curve_points(curves: UsdGeom.BasisCurves, points: np.ndarray, widths: np.ndarray,
+                     time=Usd.TimeCode.Default()) -> None:
+    """Author ``points`` and ``extent`` at ``time`` (the default time when not animated)."""
+    points = np.ascontiguousarray(points, dtype=np.float32)
+    curves.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(points), time)
+    curves.GetExtentAttr().Set(curves_extent(points, widths), time)
+
+
+def define_guides(stage: Usd.Stage, path: str, origins: np.ndarray, vectors: np.ndarray,
+                  strength: np.ndarray, width: float) -> UsdGeom.BasisCurves:
+    """Guide arrows of the field: a linear two-point curve per origin, ``purpose = guide``.
+
+    Parameters
+    ----------
+    origins : (g, 3) arrow roots (mesh vertices), scene units.
+    vectors : (g, 3) arrow vectors, scene units.
+    strength : (g,) field strength in [0, 1], shown as colour (blue weak → red strong).
+    width : arrow width, scene units.
+    """
+    points = np.empty((2 * len(origins), 3), dtype=np.float32)
+    points[0::2] = origins
+    points[1::2] = origins + vectors
+    guides = UsdGeom.BasisCurves.Define(stage, path)
+    guides.CreateTypeAttr(UsdGeom.Tokens.linear)
+    guides.CreateWrapAttr(UsdGeom.Tokens.nonperiodic)
+    guides.CreatePurposeAttr(UsdGeom.Tokens.guide)
+    guides.CreateCurveVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(origins), 2, dtype=np.int32)))
+    widths = np.full(len(points), width, dtype=np.float32)
+    guides.CreateWidthsAttr(Vt.FloatArray.FromNumpy(widths))
+    guides.SetWidthsInterpolation(UsdGeom.Tokens.vertex)
+    set_curve_points(guides, points, widths)
+    strength = np.clip(np.asarray(strength, dtype=np.float32), 0.0, 1.0)[:, None]
+    colors = (1.0 - strength) * np.array([0.15, 0.35, 1.0], np.float32) + strength * np.array(
+        [1.0, 0.2, 0.1], np.float32)
+    guides.CreateDisplayColorPrimvar(UsdGeom.Tokens.uniform).Set(Vt.Vec3fArray.FromNumpy(colors))
+    return guides

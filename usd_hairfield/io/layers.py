@@ -1,0 +1,124 @@
+"""The output layers: the hair layer (``.hair.usdc``) and the groomed layer that sublayers it."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from pxr import Sdf, Usd, UsdGeom
+
+from ..errors import InputError, OutputError
+from .atomic import atomic_path
+
+#: Layer metadata carried from the input to both outputs, so the hair lands in the same units/axes.
+CARRIED_METADATA = ("upAxis", "metersPerUnit", "startTimeCode", "endTimeCode", "timeCodesPerSecond",
+                    "framesPerSecond", "defaultPrim")
+
+
+def output_paths(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None = None):
+    """``(hair_layer, groomed_layer)`` for an input (SPEC §7).
+
+    The hair layer defaults to ``<input stem>.hair.usdc`` beside the input; the groomed layer lies
+    beside the hair layer, named like it with ``.hair.usdc`` (or just the extension) replaced by
+    ``.groomed.usda``.
+    """
+    source = Path(input_path)
+    hair = Path(hair_layer) if hair_layer else source.with_name(f"{source.stem}.hair.usdc")
+    name = hair.name
+    for suffix in (".hair.usdc", ".hair.usda", ".hair.usd"):
+        if name.endswith(suffix):
+            base = name[: -len(suffix)]
+            break
+    else:
+        base = hair.stem
+    groomed = hair.with_name(f"{base}.groomed.usda")
+    resolved = {p.resolve() for p in (hair, groomed)}
+    if source.resolve() in resolved:
+        raise InputError("the output would overwrite the input; choose another -o", file=str(source))
+    if hair.resolve() == groomed.resolve():
+        raise InputError("the hair layer and the groomed layer would be the same file; "
+                         "name the hair layer *.hair.usdc", file=str(hair))
+    return hair, groomed
+
+
+def open_input(path: str | os.PathLike) -> Sdf.Layer:
+    """Open the input layer; it is only ever read (all edits go to layers this package owns)."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("no such file", file=str(path))
+    try:
+        layer = Sdf.Layer.FindOrOpen(str(path))
+    except Exception as exc:  # pxr raises Tf.ErrorException with multi-line text
+        raise InputError(f"not a readable USD file ({_first_line(exc)})", file=str(path)) from exc
+    if layer is None:
+        raise InputError("not a readable USD file", file=str(path))
+    return layer
+
+
+def authoring_stage(input_layer: Sdf.Layer) -> tuple[Usd.Stage, Sdf.Layer]:
+    """A stage composing a new, empty hair layer over the input, with the hair layer as edit target.
+
+    Because the input's prims are defined underneath, authoring a hair prim writes ``def`` for it
+    and only ``over`` for its ancestors.
+    """
+    hair = Sdf.Layer.CreateAnonymous("hair.usdc")
+    root = Sdf.Layer.CreateAnonymous("groomed.usda")
+    root.subLayerPaths.append(hair.identifier)
+    root.subLayerPaths.append(input_layer.identifier)
+    copy_metadata(input_layer, root)  # the composed stage reads upAxis/metersPerUnit from its root
+    copy_metadata(input_layer, hair)
+    stage = Usd.Stage.Open(root, load=Usd.Stage.LoadAll)
+    stage.SetEditTarget(Usd.EditTarget(hair))
+    return stage, hair
+
+
+def copy_metadata(source: Sdf.Layer, target: Sdf.Layer) -> None:
+    """Copy the layer metadata of :data:`CARRIED_METADATA` that ``source`` authors."""
+    for key in CARRIED_METADATA:
+        if source.pseudoRoot.HasInfo(key):
+            target.pseudoRoot.SetInfo(key, source.pseudoRoot.GetInfo(key))
+
+
+def save_layers(hair: Sdf.Layer, input_path: Path, hair_path: Path, groomed_path: Path) -> None:
+    """Write the hair layer and the groomed layer, each atomically (hair first)."""
+    with atomic_path(hair_path) as temporary:
+        if not hair.Export(str(temporary)):
+            raise OutputError("USD could not write the hair layer", file=str(hair_path))
+    groomed = Sdf.Layer.CreateAnonymous("groomed.usda")
+    copy_metadata(hair, groomed)
+    groomed.subLayerPaths.append(_relative(hair_path, groomed_path.parent))
+    groomed.subLayerPaths.append(_relative(input_path, groomed_path.parent))
+    groomed.documentation = "usd_hairfield: the input with its generated hair layered over it"
+    with atomic_path(groomed_path) as temporary:
+        if not groomed.Export(str(temporary)):
+            raise OutputError("USD could not write the groomed layer", file=str(groomed_path))
+
+
+def hair_xform_path(mesh_path: Sdf.Path, suffix: str) -> Sdf.Path:
+    """The sibling Xform ``/A/B/Body_hair`` of a mesh ``/A/B/Body``."""
+    return mesh_path.GetParentPath().AppendChild(mesh_path.name + suffix)
+
+
+def copy_local_transform(source: UsdGeom.Xformable, target: UsdGeom.Xformable) -> None:
+    """Give ``target`` the local transform of ``source`` (time-sampled where it is)."""
+    times = source.GetTimeSamples()
+    if not source.GetOrderedXformOps() and not source.GetResetXformStack():
+        return
+    target.SetResetXformStack(source.GetResetXformStack())
+    op = target.MakeMatrixXform()
+    if times:
+        for time in times:
+            op.Set(source.GetLocalTransformation(time), time)
+    else:
+        op.Set(source.GetLocalTransformation(Usd.TimeCode.Default()))
+
+
+def _relative(path: Path, start: Path) -> str:
+    relative = os.path.relpath(Path(path).resolve(), Path(start).resolve())
+    relative = relative.replace(os.sep, "/")
+    return relative if relative.startswith(".") else f"./{relative}"
+
+
+def _first_line(exc: Exception) -> str:
+    text = str(exc).strip().splitlines()
+    return text[-1].strip() if text else type(exc).__name__

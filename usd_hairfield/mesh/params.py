@@ -1,0 +1,38 @@
+"""The uniform settings of a groomed mesh (HairFieldAPI attributes), as a plain dataclass."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+#: Defaults equal the fallbacks of ``schemas/schema.usda`` (a test keeps the two in step).
+DEFAULT_EDGE_WEIGHT = 10.0
+DEFAULT_LIFT_ANGLE = 20.0
+DEFAULT_MAP_RESOLUTION = 1024
+
+
+@dataclass(frozen=True)
+class HairFieldParams:
+    """The HairFieldAPI uniforms of one mesh (SPEC §2.1).
+
+    Attributes
+    ----------
+    preset : built-in coat name (``mouse``, ``grass``).
+    count : total number of hairs, 0 = from density × area.
+    seed : seed of all randomness.
+    edge_weight : default weight W of edge constraints (dimensionless).
+    lift_angle : degrees between the skin and the first segment of a hair.
+    length_scale : factor on every hair length.
+    region_blend : scene units over which region densities blend.
+    bake_direction_map : bake the direction map for this mesh.
+    direction_map_resolution : texels along each side of the map.
+    """
+
+    preset: str = "mouse"
+    count: int = 0
+    seed: int = 0
+    edge_weight: float = DEFAULT_EDGE_WEIGHT
+    lift_angle: float = DEFAULT_LIFT_ANGLE
+    length_scale: float = 1.0
+    region_blend: float = 0.0
+    bake_direction_map: bool = False
+    direction_map_resolution: int = DEFAULT_MAP_RESOLUTION

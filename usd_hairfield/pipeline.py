@@ -1,0 +1,214 @@
+"""The orchestration of the stages for one file:
+
+    USD stage → mesh + constraints → field → roots → hairs → USD layer (+ maps)
+
+``process()`` is the public entry point (the CLI and studio hooks call it).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pxr import Gf, Sdf, Usd, UsdGeom
+
+from .errors import HairFieldError, InputError
+from .field.interpolate import TangentField, solve_field
+from .groom.coat import grow_chunk, plan_coat
+from .groom.request import CoatRequest, DensityPrimvar, Region
+from .io import curves as curve_io
+from .io import layers
+from .mesh.constraints import field_constraints
+from .mesh.geometry import normalize_rows
+from .progress import Progress
+from .mesh.read import MeshInput, find_groomed_meshes, read_mesh_input
+from .schema import tokens
+
+log = logging.getLogger("usd_hairfield")
+
+#: Guides show at most this many arrows per mesh (a subsample of the vertices beyond it).
+MAX_GUIDES = 20000
+
+
+@dataclass(frozen=True)
+class MeshResult:
+    """What happened to one groomed mesh."""
+
+    mesh_path: str
+    hair_path: str
+    hairs: int
+    hair_types: dict
+    warnings: tuple[str, ...] = ()
+    direction_map: str | None = None
+
+
+@dataclass(frozen=True)
+class ProcessResult:
+    """The files written and the meshes groomed."""
+
+    input_path: Path
+    hair_layer: Path
+    groomed_layer: Path
+    meshes: tuple[MeshResult, ...] = field(default_factory=tuple)
+
+    @property
+    def hairs(self) -> int:
+        return sum(m.hairs for m in self.meshes)
+
+
+def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None = None, *,
+            bake_maps: bool = False, map_format: str = "exr", method: str = "field",
+            max_hairs: int | None = None, rest_frame: float | None = None,
+            wind_direction=None, jobs: int = 1, progress: bool = False) -> ProcessResult:
+    """Grow hair on every mesh with HairFieldAPI in ``input_path``; write the hair and groomed layers.
+
+    Parameters
+    ----------
+    input_path : the shot or asset (any USD format). Never modified.
+    hair_layer : the hair layer to write (default ``<stem>.hair.usdc`` beside the input).
+    bake_maps : bake direction maps for every mesh with ``primvars:st`` (else only where
+        ``hairfield:bakeDirectionMap`` is on).
+    map_format : ``exr``, ``png`` or ``tif``.
+    method : ``field`` (the paper's method) or ``wind`` (its control experiment).
+    max_hairs : refuse coats above this many hairs per mesh.
+    rest_frame : time code of the rest pose for deforming meshes.
+    wind_direction : world-space direction of the ``wind`` method (default: down, −upAxis).
+    jobs : worker processes; the output is the same for any value.
+    progress : show a progress display on a terminal.
+
+    Raises
+    ------
+    HairFieldError
+        With file, prim and problem; nothing is written then.
+    """
+    if method not in ("field", "wind"):
+        raise InputError(f"unknown method {method!r} (use 'field' or 'wind')")
+    input_path = Path(input_path)
+    hair_path, groomed_path = layers.output_paths(input_path, hair_layer)
+    input_layer = layers.open_input(input_path)
+    stage, hair = layers.authoring_stage(input_layer)
+    results = []
+    try:
+        prims = find_groomed_meshes(stage)
+        if not prims:
+            log.warning("%s: no Mesh with %s; the hair layer will be empty", input_path,
+                        tokens.HAIR_FIELD_API)
+        with Progress(len(prims), "usdhair: grooming", enabled=progress) as bar:
+            for prim in prims:
+                results.append(_groom_mesh(stage, prim, method=method, max_hairs=max_hairs,
+                                           rest_frame=rest_frame, bake_maps=bake_maps,
+                                           map_format=map_format, hair_path=hair_path,
+                                           wind_direction=wind_direction))
+                bar.advance()
+        layers.save_layers(hair, input_path, hair_path, groomed_path)
+    except HairFieldError as exc:
+        raise exc.located(file=str(input_path))
+    return ProcessResult(input_path, hair_path, groomed_path, tuple(results))
+
+
+def coat_request(source: MeshInput, *, method: str, max_hairs: int | None,
+                 wind_direction=(0.0, -1.0, 0.0)) -> CoatRequest:
+    """The groom stage's request for one mesh."""
+    density = None
+    if source.density_values is not None:
+        density = DensityPrimvar(source.density_values, source.density_interpolation)
+    return CoatRequest(
+        preset=source.params.preset, count=source.params.count, seed=source.params.seed,
+        lift_angle=source.params.lift_angle, length_scale=source.params.length_scale,
+        region_blend=source.params.region_blend, mm_per_unit=source.meters_per_unit * 1000.0,
+        regions=tuple(Region(r.name, r.faces, r.density) for r in source.regions),
+        density=density, hair_types=source.hair_types, method=method,
+        wind_direction=tuple(float(x) for x in wind_direction), max_hairs=max_hairs)
+
+
+def _groom_mesh(stage: Usd.Stage, prim: Usd.Prim, *, method, max_hairs, rest_frame, bake_maps,
+                map_format, hair_path: Path, wind_direction) -> MeshResult:
+    path = str(prim.GetPath())
+    if prim.IsInstanceProxy():
+        raise InputError("the mesh is inside an instance; hair cannot be authored on an instance proxy "
+                         "(groom the prototype's asset, or make the instance non-instanceable)", prim=path)
+    source = read_mesh_input(prim, rest_time=rest_frame)
+    time = Usd.TimeCode.Default() if source.rest_time is None else Usd.TimeCode(source.rest_time)
+    down = to_mesh_local(prim, world_down(source.up_axis), time)
+    wind = down if wind_direction is None else to_mesh_local(prim, wind_direction, time)
+    warnings = []
+    request = coat_request(source, method=method, max_hairs=max_hairs, wind_direction=wind)
+    try:
+        tangent_field = None
+        if method == "field":
+            tangent_field = _solve(source, down, warnings)
+        plan = plan_coat(source.mesh, tangent_field, request)
+        coat = grow_chunk(source.mesh, tangent_field, plan, 0, plan.count)
+    except HairFieldError as exc:
+        raise exc.located(prim=path)
+
+    xform_path = layers.hair_xform_path(prim.GetPath(), tokens.HAIR_SUFFIX)
+    with Sdf.ChangeBlock():
+        hair_xform = UsdGeom.Xform.Define(stage, xform_path)
+        layers.copy_local_transform(UsdGeom.Xformable(prim), hair_xform)
+        curve_io.define_curves(stage, str(xform_path.AppendChild(tokens.CURVES)), coat, source.mesh,
+                               st=source.st)
+        if tangent_field is not None:
+            _define_guides(stage, str(xform_path.AppendChild(tokens.GUIDES)), source, tangent_field)
+        prim.CreateRelationship(tokens.OUTPUT, custom=False).SetTargets([xform_path])
+    counts = np.bincount(coat.type_id, minlength=len(coat.type_names))
+    return MeshResult(path, str(xform_path), int(len(coat.curve_vertex_counts)),
+                      {name: int(n) for name, n in zip(coat.type_names, counts)}, tuple(warnings))
+
+
+def _solve(source: MeshInput, down: np.ndarray, warnings: list) -> TangentField:
+    mesh = source.mesh
+    constraints = field_constraints(mesh, source.vertex_constraint, source.face_constraint,
+                                    source.edge_constraint, source.edge_weight)
+    tangent_field = solve_field(mesh, constraints, fallback=tuple(down))
+    unconstrained = tangent_field.unconstrained_components
+    if unconstrained:
+        if len(unconstrained) == mesh.n_components:
+            message = (f"{source.prim_path}: the mesh has no constraints; hair is combed "
+                       f"downwards (-{source.up_axis}, projected onto the skin)")
+        else:
+            message = (f"{source.prim_path}: {len(unconstrained)} of {mesh.n_components} connected "
+                       f"pieces have no constraints (pieces {_pieces(mesh, unconstrained)}); their hair is "
+                       f"combed downwards (-{source.up_axis}, projected onto the skin)")
+        log.warning(message)
+        warnings.append(message)
+    return tangent_field
+
+
+def _pieces(mesh, components) -> str:
+    """Name pieces by their first point, which a user can find in a DCC."""
+    first_points = [int(np.argmax(mesh.vertex_component == c)) for c in components[:5]]
+    text = ", ".join(f"#{c} (point {p})" for c, p in zip(components[:5], first_points))
+    return text + (", ..." if len(components) > 5 else "")
+
+
+def world_down(up_axis: str) -> np.ndarray:
+    """The stage's down direction, −upAxis."""
+    return np.array([0.0, 0.0, -1.0]) if up_axis == "Z" else np.array([0.0, -1.0, 0.0])
+
+
+def to_mesh_local(prim: Usd.Prim, direction_world, time) -> np.ndarray:
+    """A world-space direction in the mesh's local space, unit length."""
+    world = UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(time)
+    local = world.GetInverse().TransformDir(Gf.Vec3d(*map(float, direction_world)))
+    return normalize_rows(np.array(local, dtype=np.float64)[None])[0]
+
+
+def _define_guides(stage, path: str, source: MeshInput, tangent_field: TangentField) -> None:
+    mesh = source.mesh
+    used = np.unique(mesh.triangles)
+    if len(used) > MAX_GUIDES:
+        used = used[np.linspace(0, len(used) - 1, MAX_GUIDES).astype(np.int64)]
+    vectors = tangent_field.vertex_vectors[used]
+    normals = tangent_field.vertex_normals[used]
+    vectors = vectors - np.sum(vectors * normals, axis=1, keepdims=True) * normals
+    magnitude = np.linalg.norm(vectors, axis=1)
+    scale = np.percentile(magnitude, 95) if magnitude.size else 1.0
+    strength = magnitude / scale if scale > 0 else np.zeros_like(magnitude)
+    edge_lengths = np.linalg.norm(mesh.points[mesh.edges[:, 1]] - mesh.points[mesh.edges[:, 0]], axis=1)
+    arrow = 0.6 * float(np.median(edge_lengths))
+    curve_io.define_guides(stage, path, mesh.points[used], normalize_rows(vectors) * arrow, strength,
+                           width=0.05 * arrow)
