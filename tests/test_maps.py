@@ -65,7 +65,6 @@ def _torus_with_atlas(n_major=32, n_minor=16):
     v = np.where(v.max(axis=1, keepdims=True) - v > 0.5, v + 1.0, v)
     outer = (v.mean(axis=1) < 0.25) | (v.mean(axis=1) > 0.75)
     v_outer = (v + 0.25) % 1.0 * 2.0                      # 0..1 across the outer half
-    v_outer = np.where(v_outer.max(axis=1, keepdims=True) - v_outer > 0.5, v_outer + 2.0, v_outer)
     st_outer = np.stack([0.03 + 0.9 * u, 0.55 + 0.4 * v_outer], axis=-1)
     st_inner = np.stack([0.95 - 0.9 * u, 0.05 + 0.4 * (2.0 * v - 0.5)], axis=-1)   # mirrored in u
     st = np.where(outer[:, None, None], st_outer, st_inner)
@@ -114,7 +113,7 @@ def test_tangent_frame_of_one_triangle_by_hand():
     np.testing.assert_allclose(t, [[1.0, 0.0, 0.0]], atol=1e-12)
     np.testing.assert_allclose(b, [[0.0, 1.0, 1.0]] / np.sqrt(2.0), atol=1e-12)
 
-    mirrored = st[:, :, ::-1] * [1.0, 1.0]          # u and v swapped: a mirrored UV triangle
+    mirrored = st[:, :, ::-1]                       # u and v swapped: a mirrored UV triangle
     t, b = tangent_frames(mesh, mirrored, [0], [[1 / 3, 1 / 3, 1 / 3]], normal)
     np.testing.assert_allclose(t, [[0.0, 1.0, 1.0]] / np.sqrt(2.0), atol=1e-12)   # ∂P/∂u = (0, 1, 1)
     np.testing.assert_allclose(b, [[-1.0, 0.0, 0.0]], atol=1e-12)                 # N × T
@@ -175,30 +174,39 @@ def test_mirrored_island_reads_back_through_its_own_frame():
     np.testing.assert_allclose(pixels[row, col, :2], [-np.cos(x), -np.sin(x)], atol=1e-5)
 
 
-def test_overlapping_islands_first_triangle_wins_and_centres_inside_beat_touching_texels():
-    mesh = single_triangle()
-    mesh_two = grid_plane(1, 1)   # two triangles on the unit square
-    st = np.tile(np.array([[[0.1, 0.1], [0.9, 0.1], [0.1, 0.9]]]), (2, 1, 1))
+class ByTriangle:
+    """Direction x̂ on triangle 0 and ŷ on every other triangle of a z = 0 plane."""
 
-    class ByTriangle:
-        def directions(self, mesh, triangle, barycentric):
-            angle = np.where(triangle == 0, 0.0, np.pi / 2)
-            return np.stack([np.cos(angle), np.sin(angle), 0 * angle], axis=1)
+    def directions(self, mesh, triangle, barycentric):
+        angle = np.where(triangle == 0, 0.0, np.pi / 2)
+        return np.stack([np.cos(angle), np.sin(angle), np.zeros_like(angle)], axis=1)
 
-        def normals(self, mesh, triangle, barycentric):
-            return np.tile([0.0, 0.0, 1.0], (len(triangle), 1))
+    def normals(self, mesh, triangle, barycentric):
+        return np.tile([0.0, 0.0, 1.0], (len(triangle), 1))
 
-    pixels = direction_map_pixels(mesh_two, st, ByTriangle(), 32)
+
+def test_overlapping_islands_first_triangle_wins():
+    mesh = grid_plane(1, 1)                                   # triangles (0,0)(1,0)(1,1) and (0,0)(1,1)(0,1)
+    st = np.tile(np.array([[[0.1, 0.1], [0.9, 0.1], [0.9, 0.9]]]), (2, 1, 1))   # both on one UV triangle
+    pixels = direction_map_pixels(mesh, st, ByTriangle(), 32)
     covered = pixels[..., 3] == 1
-    # Both triangles cover the same texels; triangle 0 (direction T) wins all of them.
-    frame = np.array([_reference_frames(mesh_two, st, np.array([t]), np.array([[0.0, 0.0, 1.0]]))[0][0]
-                      for t in (0, 1)])
-    expected = [frame[0] @ [1.0, 0.0, 0.0], frame[0] @ np.cross([0.0, 0.0, 1.0], frame[0])]
-    np.testing.assert_allclose(pixels[covered][:, :2], np.tile(expected, (covered.sum(), 1)), atol=1e-6)
+    assert covered.sum() > 300
+    # On triangle 1 the same UVs make ∂P/∂u = x̂ as well, so its ŷ would read (0, 1).
+    np.testing.assert_allclose(pixels[covered][:, :2], np.tile([1.0, 0.0], (covered.sum(), 1)), atol=1e-6)
 
-    # A point triangle 1 covers only by touching: triangle 1 touches texels that triangle 0 contains.
-    single = direction_map_pixels(mesh, st[:1], PlaneField(), 32)
-    np.testing.assert_array_equal(single[..., 3], pixels[..., 3])
+
+def test_texels_inside_a_triangle_beat_texels_a_lower_triangle_only_touches():
+    mesh = grid_plane(1, 1)
+    st = 0.1 + 0.8 * mesh.points[mesh.triangles][..., :2]
+    res = 31
+    pixels = direction_map_pixels(mesh, st, ByTriangle(), res)
+    centre = (np.arange(res) + 0.5) / res
+    u, v = np.meshgrid(centre, centre[::-1])
+    inside = (u > 0.1) & (u < 0.9) & (v > 0.1) & (v < 0.9)
+    np.testing.assert_allclose(pixels[inside & (v < u)][:, :2], [[1.0, 0.0]] * int((inside & (v < u)).sum()),
+                               atol=1e-6)
+    np.testing.assert_allclose(pixels[inside & (v > u)][:, :2], [[0.0, 1.0]] * int((inside & (v > u)).sum()),
+                               atol=1e-6)
 
 
 def test_pixels_just_outside_islands_are_filled_with_unit_directions():
@@ -277,7 +285,7 @@ def test_mip_mapped_tx_beside_the_map(torus_maps):
     *_, png = torus_maps
     tx = png.with_suffix(".tx")
     spec = _read_spec(tx)
-    assert spec.get_int_attribute("oiio:miplevels") == 9          # 256 … 1
+    assert oiio.ImageBuf(str(tx)).nmiplevels == 9                # 256 … 1
     assert spec.tile_width > 0
     np.testing.assert_allclose(read_image(tx), read_image(png), atol=1e-6)
 
@@ -286,7 +294,7 @@ def test_painted_density_map_is_sampled_bilinearly_with_st_origin_bottom_left(tm
     res = 16
     centre = (np.arange(res) + 0.5) / res
     u, v = np.meshgrid(centre, centre[::-1])
-    painted = (0.25 * u + 0.5 * v).astype(np.float32)          # linear: bilinear sampling is exact
+    painted = (0.25 * u + 0.5 * v).astype(np.float32)[..., None]   # linear: bilinear sampling is exact
     buf = oiio.ImageBuf(oiio.ImageSpec(res, res, 1, oiio.FLOAT))
     buf.set_pixels(oiio.ROI(), painted)
     assert buf.write(str(tmp_path / "density.exr")), buf.geterror()

@@ -17,7 +17,12 @@ from .schema.plugin import plugin_path, register_plugin
 __version__ = "0.1.0"
 __all__ = ["process", "validate", "inspect_file", "plugin_path", "HairFieldError"]
 
-register_plugin()
+try:
+    register_plugin()
+except HairFieldError as _exc:  # e.g. imported inside a DCC after USD built its schema registry
+    import logging
+
+    logging.getLogger(__name__).warning("%s", _exc)
 
 _LAZY = {"process": ("pipeline", "process"), "ProcessResult": ("pipeline", "ProcessResult"),
          "validate": ("validation", "validate"), "inspect_file": ("inspect", "inspect_file")}

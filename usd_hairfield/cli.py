@@ -48,6 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     inspect = commands.add_parser("inspect", help="report what a groomed file holds")
     inspect.add_argument("input")
+    inspect.add_argument("--json", action="store_true", help="machine-readable report")
     inspect.add_argument("--quiet", "-q", action="store_true")
 
     preview = commands.add_parser("preview", help="software render of the hair to a picture")
@@ -132,7 +133,7 @@ def _validate(args) -> int:
 def _inspect(args) -> int:
     from .inspect import inspect_file
 
-    print(inspect_file(args.input))
+    print(inspect_file(args.input, as_json=args.json))
     return EXIT_OK
 
 

@@ -20,17 +20,22 @@ from .field.interpolate import TangentField, solve_field
 from .groom.coat import grow_chunk, plan_coat
 from .groom.request import CoatRequest, DensityPrimvar, Region
 from .io import curves as curve_io
-from .io import layers
+from .io import layers, maps
 from .mesh.constraints import field_constraints
-from .mesh.geometry import normalize_rows
+from .mesh.frames import follow_skin, skin_frames
+from .mesh.geometry import normalize_rows, vertex_normals
 from .progress import Progress
-from .mesh.read import MeshInput, find_groomed_meshes, read_mesh_input
+from .mesh.read import MeshInput, find_groomed_meshes, read_mesh_input, read_points
 from .schema import tokens
 
 log = logging.getLogger("usd_hairfield")
 
 #: Guides show at most this many arrows per mesh (a subsample of the vertices beyond it).
 MAX_GUIDES = 20000
+#: Coats above this many hairs are split into curves_0000, curves_0001, … (SPEC §5), grown one by one.
+CHUNK_HAIRS = 1_000_000
+#: Direction maps go to this folder beside the hair layer (SPEC §5).
+MAPS_FOLDER = "textures"
 
 
 @dataclass(frozen=True)
@@ -90,7 +95,7 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
     hair_path, groomed_path = layers.output_paths(input_path, hair_layer)
     input_layer = layers.open_input(input_path)
     stage, hair = layers.authoring_stage(input_layer)
-    results = []
+    results, written_maps = [], []
     try:
         prims = find_groomed_meshes(stage)
         if not prims:
@@ -101,11 +106,16 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
                 results.append(_groom_mesh(stage, prim, method=method, max_hairs=max_hairs,
                                            rest_frame=rest_frame, bake_maps=bake_maps,
                                            map_format=map_format, hair_path=hair_path,
-                                           wind_direction=wind_direction))
+                                           wind_direction=wind_direction,
+                                           written_maps=written_maps))
                 bar.advance()
         layers.save_layers(hair, input_path, hair_path, groomed_path)
-    except HairFieldError as exc:
-        raise exc.located(file=str(input_path))
+    except BaseException as exc:
+        for written in written_maps:  # an error leaves no new file behind
+            written.unlink(missing_ok=True)
+        if isinstance(exc, HairFieldError):
+            raise exc.located(file=str(input_path))
+        raise
     return ProcessResult(input_path, hair_path, groomed_path, tuple(results))
 
 
@@ -125,7 +135,7 @@ def coat_request(source: MeshInput, *, method: str, max_hairs: int | None,
 
 
 def _groom_mesh(stage: Usd.Stage, prim: Usd.Prim, *, method, max_hairs, rest_frame, bake_maps,
-                map_format, hair_path: Path, wind_direction) -> MeshResult:
+                map_format, hair_path: Path, wind_direction, written_maps: list) -> MeshResult:
     path = str(prim.GetPath())
     if prim.IsInstanceProxy():
         raise InputError("the mesh is inside an instance; hair cannot be authored on an instance proxy "
@@ -141,22 +151,94 @@ def _groom_mesh(stage: Usd.Stage, prim: Usd.Prim, *, method, max_hairs, rest_fra
         if method == "field":
             tangent_field = _solve(source, down, warnings)
         plan = plan_coat(source.mesh, tangent_field, request)
-        coat = grow_chunk(source.mesh, tangent_field, plan, 0, plan.count)
     except HairFieldError as exc:
         raise exc.located(prim=path)
 
     xform_path = layers.hair_xform_path(prim.GetPath(), tokens.HAIR_SUFFIX)
+    poses = _poses(prim, source)
+    hairs_per_type: dict = {}
     with Sdf.ChangeBlock():
         hair_xform = UsdGeom.Xform.Define(stage, xform_path)
         layers.copy_local_transform(UsdGeom.Xformable(prim), hair_xform)
-        curve_io.define_curves(stage, str(xform_path.AppendChild(tokens.CURVES)), coat, source.mesh,
-                               st=source.st)
+        for name, start, stop in chunk_ranges(plan.count):
+            coat = grow_chunk(source.mesh, tangent_field, plan, start, stop)
+            curves = curve_io.define_curves(stage, str(xform_path.AppendChild(name)), coat, source.mesh,
+                                            st=source.st, animated=bool(poses))
+            _pose_curves(curves, coat, source.mesh, poses)
+            for type_name, n in zip(coat.type_names, np.bincount(coat.type_id,
+                                                                 minlength=len(coat.type_names))):
+                hairs_per_type[type_name] = hairs_per_type.get(type_name, 0) + int(n)
         if tangent_field is not None:
             _define_guides(stage, str(xform_path.AppendChild(tokens.GUIDES)), source, tangent_field)
         prim.CreateRelationship(tokens.OUTPUT, custom=False).SetTargets([xform_path])
-    counts = np.bincount(coat.type_id, minlength=len(coat.type_names))
-    return MeshResult(path, str(xform_path), int(len(coat.curve_vertex_counts)),
-                      {name: int(n) for name, n in zip(coat.type_names, counts)}, tuple(warnings))
+    direction_map = None
+    if bake_maps or source.params.bake_direction_map:
+        direction_map = _bake_map(prim, source, tangent_field, map_format, hair_path, warnings,
+                                  written_maps)
+    return MeshResult(path, str(xform_path), int(plan.count), hairs_per_type, tuple(warnings),
+                      direction_map)
+
+
+def _bake_map(prim, source: MeshInput, tangent_field, map_format, hair_path: Path, warnings,
+              written_maps: list) -> str | None:
+    """Bake the mesh's direction map under ``textures/`` beside the hair layer; author its asset."""
+    why_not = None
+    if source.st is None:
+        why_not = "it has no primvars:st"
+    elif tangent_field is None:
+        why_not = "--method wind has no field to bake"
+    if why_not:
+        message = f"{source.prim_path}: no direction map baked because {why_not} (the hair is still grown)"
+        log.warning(message)
+        warnings.append(message)
+        return None
+    relative = f"{MAPS_FOLDER}/{maps.direction_map_name(source.prim_path, map_format)}"
+    target = hair_path.parent / relative
+    existed = target.exists()
+    written = maps.bake_direction_map(source.mesh, source.st, tangent_field, target,
+                                      resolution=source.params.direction_map_resolution,
+                                      file_format=map_format)
+    if not existed:
+        written_maps.append(written)
+    prim.CreateAttribute(tokens.DIRECTION_MAP, Sdf.ValueTypeNames.Asset, custom=False).Set(
+        Sdf.AssetPath(f"./{relative}"))
+    return str(written)
+
+
+def chunk_ranges(count: int, chunk: int = CHUNK_HAIRS):
+    """``(prim name, start, stop)`` of every curves prim: ``curves``, or ``curves_0000``, … when large."""
+    if count <= chunk:
+        return [(tokens.CURVES, 0, count)]
+    starts = range(0, count, chunk)
+    return [(tokens.CURVES_CHUNK.format(i), s, min(s + chunk, count)) for i, s in enumerate(starts)]
+
+
+def _poses(prim: Usd.Prim, source: MeshInput) -> list:
+    """``(time, posed mesh, its vertex normals)`` for every time sample of a deforming mesh.
+
+    Empty for a static mesh grown in place. A mesh whose rest pose came from ``primvars:rest`` but
+    whose points are static is posed once, at the default time.
+    """
+    times = list(source.point_times)
+    if not times and not source.uses_rest_primvar:
+        return []
+    codes = [Usd.TimeCode(t) for t in times] or [Usd.TimeCode.Default()]
+    poses = []
+    for code in codes:
+        posed = source.mesh.with_points(read_points(prim, code))
+        poses.append((code, posed, vertex_normals(posed)))
+    return poses
+
+
+def _pose_curves(curves, coat, rest_mesh, poses) -> None:
+    """Author the curves' points on every pose, each hair carried by the skin at its root."""
+    if not poses:
+        return
+    rest = skin_frames(rest_mesh, coat.root_triangle, coat.root_barycentric)
+    for code, posed, normals in poses:
+        frames = skin_frames(posed, coat.root_triangle, coat.root_barycentric, normals)
+        points = follow_skin(coat.points, coat.curve_vertex_counts, rest, frames)
+        curve_io.set_curve_points(curves, points, coat.widths, code)
 
 
 def _solve(source: MeshInput, down: np.ndarray, warnings: list) -> TangentField:

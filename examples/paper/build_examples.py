@@ -22,13 +22,12 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 from scipy.spatial import ConvexHull, cKDTree
 
-from pxr import Sdf, Usd, UsdGeom, Vt
-
 if __name__ == "__main__" and __package__ is None:  # run as a script from a checkout
     sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
-from usd_hairfield.schema import authoring  # noqa: E402
-from usd_hairfield.schema import tokens  # noqa: E402
+# The package registers its schemas with USD on import: before pxr builds its schema registry.
+from usd_hairfield.schema import authoring, tokens  # noqa: E402
+from pxr import Sdf, Usd, UsdGeom, Vt  # noqa: E402
 
 METERS_PER_UNIT = 0.01
 
@@ -153,8 +152,8 @@ _NOSE_CAP, _TAIL_CAP = 0.07, 0.04  # fractions of s over which the ends round of
 
 #: (s, azimuth in radians, height cm, axial half-width in s, angular half-width in radians)
 _EARS = [(0.22, 0.75, 0.95, 0.03, 0.5), (0.22, -0.75, 0.95, 0.03, 0.5)]
-_LEGS = [(0.37, np.pi - 0.6, 0.75, 0.045, 0.3), (0.37, -(np.pi - 0.6), 0.75, 0.045, 0.3),
-         (0.70, np.pi - 0.6, 0.85, 0.05, 0.32), (0.70, -(np.pi - 0.6), 0.85, 0.05, 0.32)]
+_LEGS = [(0.37, np.pi - 0.45, 1.0, 0.045, 0.28), (0.37, -(np.pi - 0.45), 1.0, 0.045, 0.28),
+         (0.70, np.pi - 0.45, 1.1, 0.05, 0.3), (0.70, -(np.pi - 0.45), 1.1, 0.05, 0.3)]
 
 
 def _bumps(s: np.ndarray, azimuth: np.ndarray, bumps, power: int) -> np.ndarray:

@@ -39,12 +39,12 @@ def _uniform_primvar(primvars: UsdGeom.PrimvarsAPI, name: str, type_name, values
 
 
 def define_curves(stage: Usd.Stage, path: str, coat, mesh: TriMesh, *, st: np.ndarray | None = None,
-                  times=()) -> UsdGeom.BasisCurves:
+                  animated: bool = False) -> UsdGeom.BasisCurves:
     """Author one BasisCurves prim holding ``coat`` (a ``groom.Coat``) bound to ``mesh``.
 
     ``type = linear``, ``wrap = nonperiodic``: the first point of every curve is exactly its root and
-    the sharp bends of zigzag and auchene hairs stay sharp in every renderer. With ``times`` the points
-    are authored as time samples by :func:`set_curve_points` instead of a default value.
+    the sharp bends of zigzag and auchene hairs stay sharp in every renderer. When ``animated``, the
+    caller authors points and extent as time samples with :func:`set_curve_points`.
     """
     curves = UsdGeom.BasisCurves.Define(stage, path)
     curves.CreateTypeAttr(UsdGeom.Tokens.linear)
@@ -54,7 +54,7 @@ def define_curves(stage: Usd.Stage, path: str, coat, mesh: TriMesh, *, st: np.nd
     widths = coat.widths.astype(np.float32)
     curves.CreateWidthsAttr(Vt.FloatArray.FromNumpy(widths))
     curves.SetWidthsInterpolation(UsdGeom.Tokens.vertex)
-    if not times:
+    if not animated:
         set_curve_points(curves, coat.points, widths)
 
     primvars = UsdGeom.PrimvarsAPI(curves)

@@ -130,15 +130,22 @@ def direction_map_pixels(mesh: TriMesh, st: np.ndarray, field, resolution: int) 
     """
     res = _check_resolution(resolution)
     st = _check_st(mesh, st)
-    usable = valid_triangles(mesh, triangle_areas(mesh)) & np.isfinite(st).all(axis=(1, 2))
-    tri, texel, bary = _rasterise(st, usable, res)
+    finite = np.isfinite(st).all(axis=(1, 2))
+    # Texel units: texel (i, j) spans [i, i + 1) × [j, j + 1), its centre is at + 0.5.
+    uv = np.where(finite[:, None, None], st, 0.0) * res
+    edge_1, edge_2 = uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]
+    double_area = edge_1[:, 0] * edge_2[:, 1] - edge_1[:, 1] * edge_2[:, 0]
+    usable = (valid_triangles(mesh, triangle_areas(mesh)) & finite
+              & (np.abs(double_area) > 2 * MIN_UV_AREA_TEXELS))
+    tri, texel = _rasterise(uv, usable, res)
     if len(tri) == 0:
         raise MapError("no triangle with usable UVs lies inside the 0..1 UV square; nothing to bake")
 
     rg = np.zeros((len(tri), 2), dtype=np.float64)
     for start in range(0, len(tri), FIELD_CHUNK):
         part = slice(start, start + FIELD_CHUNK)
-        rg[part] = _field_on_frame(mesh, st, field, tri[part], bary[part])
+        bary = _texel_barycentrics(uv, tri[part], texel[part], res)
+        rg[part] = _field_on_frame(mesh, st, field, tri[part], bary)
 
     pixels = np.zeros((res * res, 4), dtype=np.float32)
     pixels[texel, 0:2] = rg
@@ -189,63 +196,87 @@ def bake_direction_map(mesh: TriMesh, st: np.ndarray, field, path: str | os.Path
 
 # --- rasterisation ----------------------------------------------------------------------------------
 
-def _rasterise(st: np.ndarray, usable: np.ndarray, res: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The winning triangle of every covered texel, and the texel centre's barycentrics in it.
+def _rasterise(uv: np.ndarray, usable: np.ndarray, res: int) -> tuple[np.ndarray, np.ndarray]:
+    """The winning triangle of every texel the usable triangles touch.
 
-    Returns ``(triangle (k,), texel (k,), barycentric (k, 3))`` with ``texel = row_from_bottom * res +
-    column``; barycentrics are clamped into the triangle for texels it touches but does not contain.
+    Parameters
+    ----------
+    uv : (m, 3, 2) float array, the triangles' corners in texel units (``st · res``).
+    usable : (m,) bool, the triangles to draw.
+    res : the map's width and height in texels.
+
+    Returns
+    -------
+    triangle, texel : (k,) int64 arrays, ``texel = row_from_bottom · res + column``.
     """
-    m = len(st)
-    uv = st * res  # texel units: texel (i, j) spans [i, i + 1) × [j, j + 1), centre at + 0.5
-    double_area = _cross2(uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0])
-    usable = usable & (np.abs(double_area) > 2 * MIN_UV_AREA_TEXELS)
-    low = np.floor(uv.min(axis=1)).astype(np.int64).clip(0, res)
-    high = np.ceil(uv.max(axis=1)).astype(np.int64).clip(0, res)
-    width, height = high[:, 0] - low[:, 0], high[:, 1] - low[:, 1]
-    candidates = np.where(usable, width * height, 0)
-    tris = np.flatnonzero(candidates)
-    if len(tris) == 0:
-        return tris, tris, np.zeros((0, 3))
-
-    # Per texel the best key: (0 if the centre is inside else 1) * m + triangle — smallest wins.
+    m = len(uv)
+    low = np.clip(np.floor(uv.min(axis=1)), 0, res).astype(np.int64)
+    high = np.clip(np.ceil(uv.max(axis=1)), 0, res).astype(np.int64)
+    height = high[:, 1] - low[:, 1]
+    box = np.where(usable, (high[:, 0] - low[:, 0]) * height, 0)
+    tris = np.flatnonzero(box)
+    # Per texel the best key: (0 if its centre is inside, else 1) · m + triangle — the smallest wins.
     no_winner = np.int64(2 * m)
     best = np.full(res * res, no_winner, dtype=np.int64)
-    ends = np.cumsum(candidates[tris])
-    bounds = np.unique(np.searchsorted(ends, np.arange(RASTER_CHUNK, ends[-1], RASTER_CHUNK), side="right"))
-    for chunk in np.split(tris, bounds):
-        counts = candidates[chunk]
-        t = np.repeat(chunk, counts)
-        local = np.arange(len(t), dtype=np.int64) - np.repeat(np.cumsum(counts) - counts, counts)
-        ix = low[t, 0] + local % width[t]
-        iy = low[t, 1] + local // width[t]
-        bary = _barycentric(uv[t], ix + 0.5, iy + 0.5, double_area[t])
-        # Conservative coverage: the texel square overlaps the triangle's half-planes; in barycentric
-        # units a half texel box reaches (|e_x| + |e_y|) / (2 |2A|) across the edge e opposite a corner.
-        edges = uv[t][:, [2, 0, 1]] - uv[t][:, [1, 2, 0]]
-        slack = 0.5 * np.abs(edges).sum(axis=2) / np.abs(double_area[t])[:, None]
-        touch = (bary >= -slack).all(axis=1)
-        inside = (bary >= 0.0).all(axis=1)
-        key = np.where(inside, 0, m) + t
-        np.minimum.at(best, (iy * res + ix)[touch], key[touch])
-
+    if len(tris):
+        # Chunks by bounding-box texels, an upper bound of the texels a chunk draws.
+        ends = np.cumsum(box[tris])
+        bounds = np.searchsorted(ends, np.arange(RASTER_CHUNK, ends[-1], RASTER_CHUNK), side="right")
+        for chunk in np.split(tris, np.unique(bounds)):
+            t, row = _expand(chunk, low[chunk, 1], height[chunk])
+            # A texel square overlaps the triangle exactly where its column range meets the x range of
+            # the triangle's part inside the texel row (a convex piece): conservative coverage.
+            left, right = _x_range(uv[t], row, row + 1.0)
+            left = np.clip(np.floor(left), 0, res).astype(np.int64)
+            right = np.clip(np.ceil(right), 0, res).astype(np.int64)
+            centre_left, centre_right = _x_range(uv[t], row + 0.5, row + 0.5)
+            span, column = _expand(np.arange(len(t)), left, np.maximum(right - left, 0))
+            inside = (column + 0.5 >= centre_left[span]) & (column + 0.5 <= centre_right[span])
+            np.minimum.at(best, row[span] * res + column, np.where(inside, 0, m) + t[span])
     texel = np.flatnonzero(best < no_winner)
-    tri = best[texel] % m
-    bary = _barycentric(uv[tri], texel % res + 0.5, texel // res + 0.5, double_area[tri])
-    bary = np.clip(bary, 0.0, None)
-    bary /= bary.sum(axis=1, keepdims=True)
-    return tri, texel, bary
+    return best[texel] % m, texel
 
 
-def _barycentric(uv: np.ndarray, x: np.ndarray, y: np.ndarray, double_area: np.ndarray) -> np.ndarray:
-    """(k, 3) signed barycentrics of points ``(x, y)`` in triangles ``uv`` (k, 3, 2), either winding."""
-    point = np.stack([x, y], axis=1)[:, None, :]
-    # Weight of corner i = area of the sub-triangle (corner i+1, corner i+2, point) / area.
-    start, end = uv[:, [1, 2, 0]], uv[:, [2, 0, 1]]
-    return _cross2(end - start, point - start) / double_area[:, None]
+def _expand(owner: np.ndarray, first: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``owner[i]`` repeated ``count[i]`` times, with the integers ``first[i] … first[i] + count[i] − 1``."""
+    repeated = np.repeat(owner, count)
+    offset = np.arange(len(repeated), dtype=np.int64) - np.repeat(np.cumsum(count) - count, count)
+    return repeated, np.repeat(first, count) + offset
 
 
-def _cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+def _x_range(uv: np.ndarray, y_low: np.ndarray, y_high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(k,) min and max x of triangles ``uv`` (k, 3, 2) within the bands ``y_low ≤ y ≤ y_high``.
+
+    The extremes of a convex piece are among the corners inside the band and the points where the
+    edges cross its two lines; an empty piece gives ``(+inf, -inf)``.
+    """
+    x, y = uv[..., 0], uv[..., 1]
+    x_next, y_next = np.roll(x, -1, axis=1), np.roll(y, -1, axis=1)
+    xs, valid = [x], [(y >= y_low[:, None]) & (y <= y_high[:, None])]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for line in (y_low[:, None], y_high[:, None]):
+            along = (line - y) / (y_next - y)       # NaN or inf on edges parallel to the line
+            xs.append(x + along * (x_next - x))
+            valid.append((along >= 0.0) & (along <= 1.0))
+    xs, valid = np.concatenate(xs, axis=1), np.concatenate(valid, axis=1)
+    return np.where(valid, xs, np.inf).min(axis=1), np.where(valid, xs, -np.inf).max(axis=1)
+
+
+def _texel_barycentrics(uv: np.ndarray, triangle: np.ndarray, texel: np.ndarray, res: int) -> np.ndarray:
+    """(k, 3) barycentrics of texel centres in their triangles (either winding), clamped into them.
+
+    A texel its triangle touches but does not contain takes the triangle's point nearest in
+    barycentric terms, so that the field is never extrapolated.
+    """
+    corners = uv[triangle]
+    point = np.stack([texel % res + 0.5, texel // res + 0.5], axis=1)
+    edge_1, edge_2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
+    offset = point - corners[:, 0]
+    double_area = edge_1[:, 0] * edge_2[:, 1] - edge_1[:, 1] * edge_2[:, 0]
+    beta_1 = (offset[:, 0] * edge_2[:, 1] - offset[:, 1] * edge_2[:, 0]) / double_area
+    beta_2 = (edge_1[:, 0] * offset[:, 1] - edge_1[:, 1] * offset[:, 0]) / double_area
+    bary = np.clip(np.stack([1.0 - beta_1 - beta_2, beta_1, beta_2], axis=1), 0.0, None)
+    return bary / bary.sum(axis=1, keepdims=True)
 
 
 # --- frames ---------------------------------------------------------------------------------------

@@ -6,7 +6,7 @@ import numpy as np
 
 from ..field.constraints import FieldConstraints
 from .geometry import triangle_areas, valid_triangles
-from .topology import TriMesh
+from .topology import TriMesh, edge_index, half_edges
 
 
 def triangle_constraints(mesh: TriMesh, face_values: np.ndarray) -> np.ndarray:
@@ -38,23 +38,16 @@ def edge_constraints(mesh: TriMesh, half_edge_values: np.ndarray, half_edge_weig
     """
     values = np.asarray(half_edge_values, dtype=np.float64)
     weights = np.asarray(half_edge_weights, dtype=np.float64)
-    counts, offsets, indices = mesh.face_vertex_counts, mesh.face_offsets, mesh.face_vertex_indices
     n_edges = mesh.n_edges
     value = np.zeros(n_edges)
     weight = np.zeros(n_edges)
     active = np.flatnonzero(values != 0)
     if active.size == 0:
         return value, weight
-    face = np.searchsorted(offsets, active, side="right") - 1
-    local = active - offsets[face]
-    tail = indices[active]
-    head = indices[offsets[face] + (local + 1) % counts[face]]
-    low, high = np.minimum(tail, head), np.maximum(tail, head)
-    n = mesh.n_points
-    edge_keys = mesh.edges[:, 0] * n + mesh.edges[:, 1]
-    keys = low * n + high
-    edge = np.searchsorted(edge_keys, keys)
-    found = (edge < n_edges) & (edge_keys[np.minimum(edge, n_edges - 1)] == keys)
+    tail, head = half_edges(mesh.face_vertex_counts, mesh.face_vertex_indices)
+    tail, head = tail[active], head[active]
+    edge = edge_index(mesh, tail, head)
+    found = edge >= 0
     edge, signed = edge[found], (values[active] * np.where(tail < head, 1.0, -1.0))[found]
     uses = np.bincount(edge, minlength=n_edges)
     np.add.at(value, edge, signed)

@@ -46,6 +46,8 @@ class MeshInput:
     meters_per_unit, up_axis : of the stage.
     point_times : time samples of ``points`` (empty when the mesh does not deform).
     rest_time : the time the rest pose was read at (None = default time).
+    density_map : resolved path of ``asset hairfield:densityMap``, or None.
+    uses_rest_primvar : the rest pose came from ``primvars:rest``.
     """
 
     prim_path: str
@@ -65,6 +67,7 @@ class MeshInput:
     point_times: tuple[float, ...] = ()
     rest_time: float | None = None
     density_map: str | None = None
+    uses_rest_primvar: bool = False
 
     @property
     def has_constraints(self) -> bool:
@@ -122,10 +125,13 @@ def _read(prim: Usd.Prim, rest_time: float | None) -> MeshInput:
 
     points = read_points(prim, time)
     rest = primvars.GetPrimvar("rest")
+    uses_rest_primvar = False
     if rest and rest.HasAuthoredValue():
         rest_points = np.asarray(rest.ComputeFlattened(time), dtype=np.float64).reshape(-1, 3)
-        if rest_points.shape == points.shape and np.isfinite(rest_points).all():
-            points = rest_points
+        if rest_points.shape != points.shape or not np.isfinite(rest_points).all():
+            raise ConstraintError(f"primvars:rest must hold one finite point per mesh point "
+                                  f"({len(points)})")
+        points, uses_rest_primvar = rest_points, True
     counts = usd_mesh.GetFaceVertexCountsAttr().Get(time)
     indices = usd_mesh.GetFaceVertexIndicesAttr().Get(time)
     if not counts or not indices or len(points) == 0:
@@ -173,7 +179,7 @@ def _read(prim: Usd.Prim, rest_time: float | None) -> MeshInput:
         regions=read_regions(prim, n_faces), hair_types=read_hair_types(prim), st=st,
         meters_per_unit=float(UsdGeom.GetStageMetersPerUnit(stage)),
         up_axis=str(UsdGeom.GetStageUpAxis(stage)), point_times=point_times, rest_time=rest_time,
-        density_map=density_map)
+        density_map=density_map, uses_rest_primvar=uses_rest_primvar)
 
 
 def read_params(prim: Usd.Prim) -> HairFieldParams:
@@ -196,17 +202,10 @@ def read_params(prim: Usd.Prim) -> HairFieldParams:
         bake_direction_map=value(tokens.BAKE_DIRECTION_MAP, defaults.bake_direction_map, bool),
         direction_map_resolution=value(tokens.DIRECTION_MAP_RESOLUTION,
                                        defaults.direction_map_resolution, int))
+    # count, liftAngle, lengthScale and regionBlend are checked by the groom stage, which uses them.
     problems = []
-    if params.count < 0:
-        problems.append(f"{tokens.COUNT} is negative ({params.count})")
     if not np.isfinite(params.edge_weight) or params.edge_weight < 0:
         problems.append(f"{tokens.EDGE_WEIGHT} must be >= 0 (got {params.edge_weight:g})")
-    if not 0.0 <= params.lift_angle <= 90.0:
-        problems.append(f"{tokens.LIFT_ANGLE} must be within 0..90 degrees (got {params.lift_angle:g})")
-    if not np.isfinite(params.length_scale) or params.length_scale <= 0:
-        problems.append(f"{tokens.LENGTH_SCALE} must be > 0 (got {params.length_scale:g})")
-    if not np.isfinite(params.region_blend) or params.region_blend < 0:
-        problems.append(f"{tokens.REGION_BLEND} must be >= 0 scene units (got {params.region_blend:g})")
     if not 1 <= params.direction_map_resolution <= 32768:
         problems.append(f"{tokens.DIRECTION_MAP_RESOLUTION} must be within 1..32768 "
                         f"(got {params.direction_map_resolution})")
@@ -239,17 +238,21 @@ def read_regions(prim: Usd.Prim, n_faces: int) -> tuple[RegionSubset, ...]:
 
 
 def read_hair_types(prim: Usd.Prim) -> dict:
-    """HairTypeAPI instances: ``{name: {field: value}}`` for the fields that are authored."""
+    """HairTypeAPI instances: ``{name: {field: value}}`` for the fields that are authored.
+
+    Fields keep their USD type (``bends`` an int, ``color`` a 3-tuple, ``regions`` a tuple of
+    strings); the groom stage checks their meaning.
+    """
     types = {}
     for schema in prim.GetAppliedSchemas():
         api, _, name = schema.partition(":")
         if api != tokens.HAIR_TYPE_API or not name:
             continue
         values = {}
-        for field_name in tokens.HAIR_TYPE_FIELDS:
-            attr = prim.GetAttribute(tokens.hair_type_attr(name, field_name))
-            if attr and attr.HasAuthoredValue():
-                values[field_name] = float(attr.Get())
+        for attr in prim.GetAuthoredPropertiesInNamespace([tokens.HAIR_TYPE_NAMESPACE, name]):
+            if isinstance(attr, Usd.Attribute) and attr.HasAuthoredValue():
+                value = attr.Get()
+                values[attr.GetBaseName()] = value if isinstance(value, (int, float, str)) else tuple(value)
         types[name] = values
     return types
 

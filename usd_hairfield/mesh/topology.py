@@ -100,6 +100,42 @@ def fan_triangulate(face_vertex_counts: np.ndarray) -> tuple[np.ndarray, np.ndar
     return tri_face, tri_corner
 
 
+def half_edges(face_vertex_counts, face_vertex_indices) -> tuple[np.ndarray, np.ndarray]:
+    """The half-edge that starts at every face-vertex (the element of faceVarying data).
+
+    Parameters
+    ----------
+    face_vertex_counts : (F,) int array-like.
+    face_vertex_indices : (K,) int array-like, ``K = sum(face_vertex_counts)``.
+
+    Returns
+    -------
+    tail, head : (K,) int64 arrays of point indices: face-vertex ``k`` of a face runs from its corner
+        to the next corner of the same face, in the face's winding order (whatever ``orientation``).
+    """
+    counts = np.asarray(face_vertex_counts, dtype=np.int64)
+    tail = np.asarray(face_vertex_indices, dtype=np.int64)
+    offsets = np.cumsum(counts) - counts
+    face = np.repeat(np.arange(len(counts)), counts)
+    local = np.arange(len(tail)) - offsets[face]
+    head = tail[offsets[face] + (local + 1) % np.maximum(counts[face], 1)]
+    return tail, head
+
+
+def lookup_keys(sorted_keys: np.ndarray, positions: np.ndarray, keys: np.ndarray) -> np.ndarray:
+    """``positions`` of ``keys`` in the non-empty ``sorted_keys``, −1 where a key is absent."""
+    at = np.minimum(np.searchsorted(sorted_keys, keys), len(sorted_keys) - 1)
+    return np.where(sorted_keys[at] == keys, positions[at], -1)
+
+
+def edge_index(mesh: "TriMesh", a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(k,) index into ``mesh.edges`` of the edges between points ``a`` and ``b``, −1 where none."""
+    a, b = np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64)
+    n = mesh.n_points
+    edge_keys = mesh.edges[:, 0] * n + mesh.edges[:, 1]
+    return lookup_keys(edge_keys, np.arange(mesh.n_edges), np.minimum(a, b) * n + np.maximum(a, b))
+
+
 def build_trimesh(points, face_vertex_counts, face_vertex_indices, *, left_handed: bool = False) -> TriMesh:
     """Triangulate a polygon mesh and build its edges, edge signs and components.
 

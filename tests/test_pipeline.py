@@ -1,0 +1,136 @@
+"""End to end: a USD file on disk → usdhair process → the layers of SPEC §5, read back with pxr."""
+
+import hashlib
+
+import numpy as np
+import pytest
+from pxr import Gf, Sdf, Usd, UsdGeom
+
+import usd_hairfield
+from usd_hairfield.schema import authoring, tokens
+from usd_scenes import define_mesh, new_stage, read_curves, sphere_asset
+
+
+def digest(path):
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+@pytest.fixture(scope="module")
+def processed_sphere(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("sphere")
+    source = sphere_asset(folder / "ball.usda", count=4000)
+    before = digest(source)
+    result = usd_hairfield.process(source)
+    return source, before, result
+
+
+def test_outputs_are_named_and_laid_out_as_the_spec_says(processed_sphere):
+    source, before, result = processed_sphere
+    assert result.hair_layer == source.with_name("ball.hair.usdc")
+    assert result.groomed_layer == source.with_name("ball.groomed.usda")
+    assert digest(source) == before, "the input must never be modified"
+    groomed = Sdf.Layer.FindOrOpen(str(result.groomed_layer))
+    assert list(groomed.subLayerPaths) == ["./ball.hair.usdc", "./ball.usda"]
+    hair = Sdf.Layer.FindOrOpen(str(result.hair_layer))
+    assert hair.GetPrimAtPath("/World").specifier == Sdf.SpecifierOver
+    assert hair.GetPrimAtPath("/World/Ball").specifier == Sdf.SpecifierOver
+    assert hair.GetPrimAtPath("/World/Ball_hair").specifier == Sdf.SpecifierDef
+    assert hair.GetPrimAtPath("/World/Ball_hair").typeName == "Xform"
+    assert hair.pseudoRoot.GetInfo("metersPerUnit") == 0.01
+    assert hair.pseudoRoot.GetInfo("upAxis") == "Y"
+    stage = Usd.Stage.Open(str(result.groomed_layer))
+    rel = stage.GetPrimAtPath("/World/Ball").GetRelationship(tokens.OUTPUT)
+    assert rel.GetTargets() == [Sdf.Path("/World/Ball_hair")]
+    guides = UsdGeom.BasisCurves(stage.GetPrimAtPath("/World/Ball_hair/field"))
+    assert guides.GetPurposeAttr().Get() == UsdGeom.Tokens.guide
+    assert stage.GetDefaultPrim().GetPath() == Sdf.Path("/World")
+
+
+def test_curves_carry_every_primvar_with_one_value_per_hair(processed_sphere):
+    _, _, result = processed_sphere
+    data = read_curves(result.groomed_layer, "/World/Ball_hair/curves")
+    hairs = len(data["counts"])
+    assert hairs == 4000
+    assert data["curves"].GetTypeAttr().Get() == "linear"
+    assert data["curves"].GetWrapAttr().Get() == "nonperiodic"
+    assert len(data["widths"]) == len(data["points"]) == data["counts"].sum()
+    assert data["curves"].GetWidthsInterpolation() == "vertex"
+    for name in ("hairType", "hairTypeId", "hairfield:rootFace", "hairfield:rootTriangle",
+                 "hairfield:rootBarycentric", "hairfield:rootDirection", "displayColor"):
+        assert len(data[name]) == hairs, name
+        assert data[name + ":interpolation"] == "uniform", name
+    assert set(data["hairType"]) <= {"guard", "awl", "auchene", "zigzag"}
+    assert np.isfinite(data["points"]).all() and np.isfinite(data["widths"]).all()
+    extent = np.asarray(data["curves"].GetExtentAttr().Get())
+    assert np.all(extent[0] <= data["points"].min(0)) and np.all(extent[1] >= data["points"].max(0))
+
+
+def test_every_root_sits_on_its_bound_triangle(processed_sphere):
+    _, _, result = processed_sphere
+    data = read_curves(result.groomed_layer, "/World/Ball_hair/curves")
+    mesh = UsdGeom.Mesh(data["stage"].GetPrimAtPath("/World/Ball"))
+    points = np.asarray(mesh.GetPointsAttr().Get(), dtype=np.float64)
+    corners = data["hairfield:rootTriangle"].astype(np.int64)
+    weights = data["hairfield:rootBarycentric"].astype(np.float64)
+    roots = np.einsum("hc,hcd->hd", weights, points[corners])
+    assert np.allclose(weights.sum(1), 1.0, atol=1e-5) and weights.min() >= -1e-6
+    assert np.abs(data["points"][data["starts"]] - roots).max() < 1e-5
+    indices = np.asarray(mesh.GetFaceVertexIndicesAttr().Get()).reshape(-1, 3)
+    assert np.array_equal(np.sort(indices[data["hairfield:rootFace"]], 1), np.sort(corners, 1))
+
+
+def test_source_to_sink_flows_along_the_meridians(processed_sphere):
+    _, _, result = processed_sphere
+    data = read_curves(result.groomed_layer, "/World/Ball_hair/curves")
+    roots = data["points"][data["starts"]].astype(np.float64)
+    direction = data["hairfield:rootDirection"].astype(np.float64)
+    normal = roots / np.linalg.norm(roots, axis=1, keepdims=True)
+    south = np.array([0.0, 0.0, -1.0]) - normal[:, 2:3] * normal
+    keep = np.linalg.norm(south, axis=1) > 0.2  # away from the poles, where the meridian is undefined
+    south = south[keep] / np.linalg.norm(south[keep], axis=1, keepdims=True)
+    angle = np.degrees(np.arccos(np.clip(np.sum(direction[keep] * south, 1), -1, 1)))
+    assert np.median(angle) < 2.0
+    assert np.allclose(np.linalg.norm(direction, axis=1), 1.0, atol=1e-5)
+    assert np.abs(np.sum(direction * normal, 1)).max() < 0.05  # tangent to the skin
+
+
+def test_hair_xform_carries_the_meshs_animated_transform_and_hair_follows_deforming_skin(tmp_path):
+    from meshes import icosphere_arrays
+
+    points, faces = icosphere_arrays(2)
+    stage = new_stage(tmp_path / "anim.usda")
+    parent = UsdGeom.Xform.Define(stage, "/Rig")
+    parent.AddTranslateOp().Set(Gf.Vec3d(5, 0, 0))
+    prim = define_mesh(stage, "/Rig/Skin", points, np.full(len(faces), 3), faces.ravel())
+    spin = UsdGeom.Xformable(prim).AddRotateZOp()
+    spin.Set(0.0, 1)
+    spin.Set(90.0, 3)
+    attr = UsdGeom.Mesh(prim).GetPointsAttr()
+    frames = {1: points, 2: points * [1.0, 1.0, 1.5], 3: points * [2.0, 1.0, 1.0] + [0, 1, 0]}
+    for time, pose in frames.items():
+        attr.Set(pose.astype(np.float32), time)
+    authoring.apply_hair_field(prim, count=500)
+    authoring.set_vertex_constraints(prim, {0: -1.0, 3: 1.0})
+    stage.SetStartTimeCode(1)
+    stage.SetEndTimeCode(3)
+    stage.GetRootLayer().Save()
+
+    result = usd_hairfield.process(tmp_path / "anim.usda")
+    out = Usd.Stage.Open(str(result.groomed_layer))
+    hair_xform = UsdGeom.Xformable(out.GetPrimAtPath("/Rig/Skin_hair"))
+    assert hair_xform.GetTimeSamples() == [1.0, 3.0]
+    mesh_xform = UsdGeom.Xformable(out.GetPrimAtPath("/Rig/Skin"))
+    for time in (1, 2, 3):
+        assert Gf.IsClose(hair_xform.ComputeLocalToWorldTransform(time),
+                          mesh_xform.ComputeLocalToWorldTransform(time), 1e-9)
+    curves = UsdGeom.BasisCurves(out.GetPrimAtPath("/Rig/Skin_hair/curves"))
+    assert curves.GetPointsAttr().GetTimeSamples() == [1.0, 2.0, 3.0]
+    assert curves.GetExtentAttr().GetTimeSamples() == [1.0, 2.0, 3.0]
+    data = read_curves(result.groomed_layer, "/Rig/Skin_hair/curves")
+    corners = data["hairfield:rootTriangle"].astype(np.int64)
+    weights = data["hairfield:rootBarycentric"].astype(np.float64)
+    for time, pose in frames.items():
+        hair_points = np.asarray(curves.GetPointsAttr().Get(time))
+        roots = np.einsum("hc,hcd->hd", weights, pose[corners])
+        assert np.abs(hair_points[data["starts"]] - roots).max() < 1e-4, time
+    assert np.isfinite(hair_points).all()

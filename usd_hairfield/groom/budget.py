@@ -1,0 +1,60 @@
+"""How many hairs a request makes and whether they fit in memory — known before any sampling.
+
+Bytes per hair (``P`` = mean curve points per hair; the mouse preset has ``P`` ≈ 5.6, 343 bytes):
+
+* the plan: root triangle 8 + barycentric 24 + type 4 + region 4 = 40;
+* the :class:`~.coat.Coat`: points 12·P + widths 4·P + counts 4 + type 4 + root triangle 8 +
+  barycentric 24 + direction 12 + region 4 = 16·P + 56;
+* the USD layer the coat is written into holds another copy: points and widths 16·P + counts 4 +
+  uniform primvars (type token 8, type id 4, face 4, triangle 12, barycentric 12, direction 12,
+  st 8) = 16·P + 64.
+
+Growing one chunk needs about 150 bytes per segment on top, for the chunk only.
+"""
+
+from __future__ import annotations
+
+from ..errors import BudgetError
+from ..mesh.topology import TriMesh
+from ..schema import tokens
+from .density import density_field
+from .presets import HairType
+from .shapes import mean_points_per_hair
+from .request import CoatRequest
+
+
+def bytes_per_hair(types: tuple[HairType, ...]) -> int:
+    """Estimated bytes each hair of a whole coat holds at once (see the module docstring)."""
+    return int(round(32.0 * mean_points_per_hair(types) + 164.0))
+
+
+def estimate_hairs(mesh: TriMesh, request: CoatRequest) -> int:
+    """The number of hairs the request makes: ``count``, or density × area in mm² (hard densities)."""
+    if request.count > 0:
+        return int(request.count)
+    return int(round(density_field(mesh, request).expected_hairs))
+
+
+def check_budget(n_hairs: int, request: CoatRequest, types: tuple[HairType, ...]) -> None:
+    """Refuse a coat above ``request.max_hairs`` or ``request.memory_budget``.
+
+    Raises
+    ------
+    BudgetError
+        One line: how many hairs, how much memory, and which attribute sets the count.
+    """
+    per_hair = bytes_per_hair(types)
+    need = n_hairs * per_hair
+    limits = []
+    if request.max_hairs is not None and n_hairs > request.max_hairs:
+        limits.append(f"the limit of {request.max_hairs:,} hairs")
+    if need > request.memory_budget:
+        limits.append(f"the memory budget of {_gib(request.memory_budget)}")
+    if limits:
+        raise BudgetError(
+            f"the coat would have {n_hairs:,} hairs needing about {_gib(need)} ({per_hair} bytes per "
+            f"hair), over {' and '.join(limits)}; set {tokens.COUNT} or lower {tokens.DENSITY_PRIMVAR}")
+
+
+def _gib(n_bytes: float) -> str:
+    return f"{n_bytes / (1 << 30):.1f} GiB"

@@ -1,0 +1,215 @@
+"""The groom stage: roots, hair types and hair curves on a triangle mesh (plain numpy, no ``pxr``).
+
+``plan_coat`` decides everything that is cheap per hair (where each root is, its type and region);
+``grow_chunk`` turns any range of the plan into curves. A hair's curve depends only on the plan and
+its index, so growing ``[0, h)`` at once or in pieces gives the same bytes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from ..errors import InputError
+from ..mesh.geometry import normalize_rows, vertex_normals
+from ..mesh.topology import TriMesh
+from .budget import check_budget, estimate_hairs
+from .density import density_field
+from .presets import HairType, resolve_types, straight_type
+from .request import CoatRequest, check_request
+from .roots import allocate, blue_noise_roots, white_noise_roots
+from .shapes import TypeTable, grow_shapes
+
+
+class TangentField(Protocol):
+    """What the groom stage needs from the field stage."""
+
+    def directions(self, mesh: TriMesh, triangle: np.ndarray, barycentric: np.ndarray) -> np.ndarray:
+        """(h, 3) unit tangent directions."""
+
+    def normals(self, mesh: TriMesh, triangle: np.ndarray, barycentric: np.ndarray) -> np.ndarray:
+        """(h, 3) unit smooth normals."""
+
+
+@dataclass(frozen=True, eq=False)
+class CoatPlan:
+    """Every hair's root, type and region, and what growing needs besides the mesh and field.
+
+    Attributes
+    ----------
+    request : the request planned.
+    types : the hair types (preset with overrides, or the control's single straight type).
+    root_triangle : (h,) int64 index into ``mesh.triangles``.
+    root_barycentric : (h, 3) float64 weights of that triangle's corners.
+    type_id : (h,) int32 index into ``types``.
+    region_id : (h,) int32 index into ``request.regions``, -1 for none.
+    region_area_mm2 : (R + 1,) skin area of every region in mm², the last entry outside any region.
+    salt : seeds the per-hair random numbers of the shapes.
+    smooth_normals : (n, 3) vertex normals, for ``method="wind"`` (no field there).
+    """
+
+    request: CoatRequest
+    types: tuple[HairType, ...]
+    root_triangle: np.ndarray
+    root_barycentric: np.ndarray
+    type_id: np.ndarray
+    region_id: np.ndarray
+    region_area_mm2: np.ndarray
+    salt: int
+    smooth_normals: np.ndarray | None = None
+
+    @property
+    def n_hairs(self) -> int:
+        return len(self.root_triangle)
+
+    @property
+    def type_names(self) -> tuple[str, ...]:
+        return tuple(t.name for t in self.types)
+
+    @property
+    def region_names(self) -> tuple[str, ...]:
+        return tuple(r.name for r in self.request.regions)
+
+
+@dataclass(frozen=True, eq=False)
+class Coat:
+    """One chunk of hairs, everything mesh-local.
+
+    Attributes
+    ----------
+    points : (P, 3) float32 curve points, scene units; each hair's first point is its root.
+    curve_vertex_counts : (h,) int32 points per hair.
+    widths : (P,) float32 hair diameter at every point, scene units.
+    type_id : (h,) int32 index into ``type_names``; type_names : tuple of str;
+    type_colors : (T, 3) float32 display colours.
+    root_triangle : (h,) int64 index into ``mesh.triangles``.
+    root_barycentric : (h, 3) float64 weights for the corners of ``mesh.triangles[root_triangle]``.
+    root_direction : (h, 3) float32 unit tangent field direction at the root.
+    region_id : (h,) int32 index into ``region_names``, -1 for none; region_names : tuple of str.
+    """
+
+    points: np.ndarray
+    curve_vertex_counts: np.ndarray
+    widths: np.ndarray
+    type_id: np.ndarray
+    type_names: tuple[str, ...]
+    type_colors: np.ndarray
+    root_triangle: np.ndarray
+    root_barycentric: np.ndarray
+    root_direction: np.ndarray
+    region_id: np.ndarray
+    region_names: tuple[str, ...]
+
+    @property
+    def n_hairs(self) -> int:
+        return len(self.curve_vertex_counts)
+
+
+def plan_coat(mesh: TriMesh, field: TangentField | None, request: CoatRequest) -> CoatPlan:
+    """Place every root and choose every hair's type (the budget is checked before any sampling).
+
+    Raises
+    ------
+    InputError
+        Invalid request values, or no field for ``method="field"``.
+    ConstraintError
+        Bad density primvar, region or hair type values.
+    BudgetError
+        The coat would exceed ``request.max_hairs`` or ``request.memory_budget``.
+    """
+    check_request(request)
+    if request.method == "field" and field is None:
+        raise InputError("method 'field' needs a solved tangent field")
+    types = resolve_types(request.preset, request.hair_types)
+    if request.method == "wind":
+        types = (straight_type(types),)
+    n = estimate_hairs(mesh, request)
+    check_budget(n, request, types)
+
+    roots_seed, probe_seed, type_seed, salt_seed = np.random.SeedSequence(int(request.seed)).spawn(4)
+    density = density_field(mesh, request, np.random.default_rng(probe_seed))
+    sample = white_noise_roots if request.method == "wind" else blue_noise_roots
+    tri, bary = sample(density, n, np.random.default_rng(roots_seed))
+    region_id = density.tri_region[tri]
+    type_id = allocate_types(types, region_id, tuple(r.name for r in request.regions),
+                             np.random.default_rng(type_seed))
+    n_regions = len(request.regions)
+    region_area = np.bincount(np.where(density.tri_region >= 0, density.tri_region, n_regions),
+                              weights=density.area_mm2, minlength=n_regions + 1)
+    salt = int(salt_seed.generate_state(1, dtype=np.uint64)[0])
+    normals = vertex_normals(mesh) if request.method == "wind" else None
+    return CoatPlan(request, types, tri, bary, type_id, region_id, region_area, salt, normals)
+
+
+def allocate_types(types: tuple[HairType, ...], region_id: np.ndarray, region_names: tuple[str, ...],
+                   rng: np.random.Generator) -> np.ndarray:
+    """(h,) int32 type of every hair: exact shares (largest remainder), placed by a seeded permutation.
+
+    A type restricted to regions takes its fraction of the hairs in the regions whose names contain
+    one of its ``regions`` substrings; the other types share the rest by their fractions.
+    """
+    type_id = np.full(len(region_id), -1, dtype=np.int32)
+    lowered = [name.lower() for name in region_names]
+    for t_index, t in enumerate(types):
+        if not t.regions:
+            continue
+        allowed = [r for r, name in enumerate(lowered) if any(part in name for part in t.regions)]
+        eligible = np.flatnonzero(np.isin(region_id, allowed) & (type_id < 0))
+        take = int(round(t.fraction * len(eligible)))
+        type_id[rng.permutation(eligible)[:take]] = t_index
+    free = np.flatnonzero(type_id < 0)
+    share = np.array([0.0 if t.regions else t.fraction for t in types])
+    labels = np.repeat(np.arange(len(types), dtype=np.int32), allocate(len(free), share))
+    type_id[free] = rng.permutation(labels)
+    return type_id
+
+
+def grow_chunk(mesh: TriMesh, field: TangentField | None, plan: CoatPlan, start: int, stop: int) -> Coat:
+    """The curves of hairs ``[start, stop)`` of the plan."""
+    start, stop = max(0, int(start)), min(plan.n_hairs, int(stop))
+    stop = max(start, stop)
+    request = plan.request
+    tri = plan.root_triangle[start:stop]
+    bary = plan.root_barycentric[start:stop]
+    root = np.einsum("ij,ijk->ik", bary, mesh.points[mesh.triangles[tri]])
+    if request.method == "wind":
+        normal = normalize_rows(np.einsum("ij,ijk->ik", bary, plan.smooth_normals[mesh.triangles[tri]]))
+        wanted = np.broadcast_to(np.asarray(request.wind_direction, dtype=np.float64), normal.shape)
+    else:
+        normal = normalize_rows(np.asarray(field.normals(mesh, tri, bary), dtype=np.float64))
+        wanted = np.asarray(field.directions(mesh, tri, bary), dtype=np.float64)
+    direction = tangent_directions(wanted, normal)
+    type_id = plan.type_id[start:stop]
+    table = TypeTable.of(plan.types, request.mm_per_unit, request.length_scale)
+    points, counts, widths = grow_shapes(root, direction, normal, type_id,
+                                         np.arange(start, stop, dtype=np.int64), plan.salt, table,
+                                         np.radians(request.lift_angle))
+    return Coat(points=points, curve_vertex_counts=counts, widths=widths, type_id=type_id.copy(),
+                type_names=plan.type_names,
+                type_colors=np.array([t.color for t in plan.types], dtype=np.float32),
+                root_triangle=tri.copy(), root_barycentric=bary.copy(),
+                root_direction=direction.astype(np.float32), region_id=plan.region_id[start:stop].copy(),
+                region_names=plan.region_names)
+
+
+def grow_coat(mesh: TriMesh, field: TangentField | None, request: CoatRequest) -> Coat:
+    """Plan and grow a whole coat in one chunk."""
+    plan = plan_coat(mesh, field, request)
+    return grow_chunk(mesh, field, plan, 0, plan.n_hairs)
+
+
+def tangent_directions(wanted: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """(h, 3) unit vectors: ``wanted`` projected onto the tangent planes of ``normal``.
+
+    Where ``wanted`` is (nearly) along the normal — the wind straight into the skin, a field at a
+    source — any tangent direction is as good: the one towards the axis least along the normal.
+    """
+    tangent = wanted - np.einsum("ij,ij->i", wanted, normal)[:, None] * normal
+    length = np.linalg.norm(tangent, axis=1)
+    weak = ~(length > 1e-6 * np.maximum(np.linalg.norm(wanted, axis=1), 1e-300))
+    if weak.any():
+        axis = np.eye(3)[np.argmin(np.abs(normal[weak]), axis=1)]
+        tangent[weak] = np.cross(normal[weak], np.cross(axis, normal[weak]))
+    return normalize_rows(tangent)

@@ -1,0 +1,194 @@
+"""Hair density over the skin, in hairs/mm²: regions, then the density primvar, then the preset.
+
+The hard density is linear on every triangle (its three corner values): constant on regions and for
+constant/uniform primvars, interpolated for vertex and faceVarying primvars. With a region blend of
+width ``w`` (scene units) the density at a point is the area-weighted mean of the hard density over
+the surface within ``w / 2`` (kernel ``(1 − (r / (w/2))²)²``), so a step between two regions becomes a
+smooth ramp ``w`` wide centred on the border while the interior of each region keeps its own value.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..errors import ConstraintError
+from ..mesh.geometry import triangle_areas, valid_triangles
+from ..mesh.topology import TriMesh
+from ..schema import tokens
+from .presets import preset_density
+from .request import CoatRequest
+
+#: Probes per kernel radius along a line: ~28 probes inside every kernel disk.
+_PROBES_PER_RADIUS = 3.0
+#: Most probes a blend may use; beyond it the probes get sparser (the ramp gets noisier, not wrong).
+_MAX_PROBES = 400_000
+#: Neighbouring probes considered per point (the disk holds ~28 on average).
+_KERNEL_NEIGHBOURS = 48
+
+
+def triangle_regions(mesh: TriMesh, request: CoatRequest) -> np.ndarray:
+    """(m,) int32 index into ``request.regions`` of each triangle's region, -1 for none.
+
+    Raises
+    ------
+    ConstraintError
+        A region lists faces outside the mesh or has a negative density.
+    """
+    face_region = np.full(mesh.n_faces, -1, dtype=np.int32)
+    for i, region in enumerate(request.regions):
+        faces = np.asarray(region.faces, dtype=np.int64).ravel()
+        if faces.size and (faces.min() < 0 or faces.max() >= mesh.n_faces):
+            raise ConstraintError(f"region {region.name!r} lists faces outside 0..{mesh.n_faces - 1}")
+        if not (np.isfinite(region.density) and region.density >= 0):
+            raise ConstraintError(f"region {region.name!r} has {tokens.REGION_DENSITY} = {region.density}"
+                                  f" (hairs/mm² must be zero or positive)")
+        face_region[faces] = i
+    return face_region[mesh.tri_face]
+
+
+def corner_density(mesh: TriMesh, request: CoatRequest, tri_region: np.ndarray) -> np.ndarray:
+    """(m, 3) hard density in hairs/mm² at the corners of every triangle.
+
+    Raises
+    ------
+    ConstraintError
+        The density primvar has the wrong number of values for its interpolation, or negative or
+        non-finite values.
+    """
+    m = len(mesh.triangles)
+    primvar = request.density
+    if primvar is None:
+        corner = np.full((m, 3), preset_density(request.preset))
+    else:
+        values = np.asarray(primvar.values, dtype=np.float64).ravel()
+        expected = {"constant": 1, "uniform": mesh.n_faces, "vertex": mesh.n_points,
+                    "faceVarying": len(mesh.face_vertex_indices)}[primvar.interpolation]
+        if len(values) != expected:
+            raise ConstraintError(f"{tokens.DENSITY_PRIMVAR} has {len(values)} values but "
+                                  f"{primvar.interpolation} interpolation needs {expected}")
+        if not np.all(np.isfinite(values) & (values >= 0)):
+            raise ConstraintError(f"{tokens.DENSITY_PRIMVAR} has negative or non-finite values "
+                                  f"(hairs/mm² must be zero or positive)")
+        if primvar.interpolation == "constant":
+            corner = np.full((m, 3), values[0])
+        elif primvar.interpolation == "uniform":
+            corner = np.repeat(values[mesh.tri_face, None], 3, axis=1)
+        elif primvar.interpolation == "vertex":
+            corner = values[mesh.triangles]
+        else:
+            corner = values[mesh.tri_corner]
+    in_region = tri_region >= 0
+    if in_region.any():
+        region_density = np.array([r.density for r in request.regions], dtype=np.float64)
+        corner[in_region] = region_density[tri_region[in_region], None]
+    return corner
+
+
+def triangle_areas_mm2(mesh: TriMesh, mm_per_unit: float) -> np.ndarray:
+    """(m,) triangle areas in mm², 0 for degenerate triangles (no hair grows there)."""
+    areas = triangle_areas(mesh)
+    return np.where(valid_triangles(mesh, areas), areas, 0.0) * mm_per_unit ** 2
+
+
+@dataclass(frozen=True, eq=False)
+class DensityField:
+    """Density in hairs/mm² anywhere on the skin, hard or blended.
+
+    Attributes
+    ----------
+    corner : (m, 3) hard density at the triangle corners.
+    area_mm2 : (m,) triangle areas in mm² (0 for degenerate triangles).
+    tri_region : (m,) region index of every triangle, -1 for none.
+    upper : (m,) an upper bound of the (blended) density on each triangle.
+    mm_per_unit : millimetres per scene unit.
+    blend_radius : kernel radius in scene units (half the region blend), 0 = hard.
+    """
+
+    mesh: TriMesh
+    corner: np.ndarray
+    area_mm2: np.ndarray
+    tri_region: np.ndarray
+    upper: np.ndarray
+    mm_per_unit: float = 10.0
+    blend_radius: float = 0.0
+    blended: np.ndarray | None = None          # (m,) bool, triangles where blending changes anything
+    probe_tree: cKDTree | None = None
+    probe_density: np.ndarray | None = None    # (k,) hard density at the probes
+    probe_area: np.ndarray | None = None       # (k,) surface area each probe stands for
+
+    @property
+    def expected_hairs(self) -> float:
+        """The integral of the hard density over the skin (the blend keeps it within noise)."""
+        return float(self.area_mm2 @ self.corner.mean(axis=1))
+
+    def at(self, tri: np.ndarray, bary: np.ndarray, positions: np.ndarray) -> np.ndarray:
+        """(h,) density in hairs/mm² at points given by triangle, barycentric (h, 3) and position (h, 3)."""
+        density = np.einsum("ij,ij->i", self.corner[tri], bary)
+        if self.probe_tree is None:
+            return density
+        near = np.flatnonzero(self.blended[tri])
+        if near.size:
+            density[near] = self._kernel(positions[near], fallback=density[near])
+        return density
+
+    def _kernel(self, positions: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+        k = min(_KERNEL_NEIGHBOURS, len(self.probe_density))
+        dist, idx = self.probe_tree.query(positions, k=k, distance_upper_bound=self.blend_radius)
+        dist, idx = dist.reshape(len(positions), k), idx.reshape(len(positions), k)
+        found = np.isfinite(dist)
+        idx = np.where(found, idx, 0)
+        q = np.where(found, dist / self.blend_radius, 1.0)
+        w = self.probe_area[idx] * (1.0 - q * q) ** 2
+        total = w.sum(axis=1)
+        value = (w * self.probe_density[idx]).sum(axis=1)
+        return np.where(total > 0, value / np.where(total > 0, total, 1.0), fallback)
+
+
+def density_field(mesh: TriMesh, request: CoatRequest, rng: np.random.Generator | None = None
+                  ) -> DensityField:
+    """The request's density on the mesh; ``rng`` places the blend's probes (needed when blending)."""
+    tri_region = triangle_regions(mesh, request)
+    corner = corner_density(mesh, request, tri_region)
+    area_mm2 = triangle_areas_mm2(mesh, request.mm_per_unit)
+    upper = corner.max(axis=1)
+    radius = 0.5 * float(request.region_blend)
+    if radius <= 0.0 or rng is None:
+        return DensityField(mesh, corner, area_mm2, tri_region, upper, request.mm_per_unit)
+
+    # Probes: random points standing for equal bits of area, dense enough that every kernel disk
+    # holds a few dozen of them.
+    area = area_mm2 / request.mm_per_unit ** 2
+    spacing = max(radius / _PROBES_PER_RADIUS, np.sqrt(area.sum() / _MAX_PROBES))
+    per_tri = np.where(area > 0, np.maximum(1, np.rint(area / spacing ** 2)), 0).astype(np.int64)
+    ptri = np.repeat(np.arange(len(area)), per_tri)
+    pbary = uniform_barycentric(rng, len(ptri))
+    ppos = np.einsum("ij,ijk->ik", pbary, mesh.points[mesh.triangles[ptri]])
+    pdensity = np.einsum("ij,ij->i", corner[ptri], pbary)
+    parea = area[ptri] / per_tri[ptri]
+    tree = cKDTree(ppos)
+
+    # Where the hard density is not the same over the whole kernel disk, blending changes it; the
+    # largest hard density in the disks of a triangle's probes bounds its blended density.
+    k = min(_KERNEL_NEIGHBOURS, len(ptri))
+    dist, idx = tree.query(ppos, k=k, distance_upper_bound=radius)
+    dist, idx = dist.reshape(len(ptri), k), idx.reshape(len(ptri), k)
+    found = np.isfinite(dist)
+    neighbour = pdensity[np.where(found, idx, 0)]
+    hi = np.where(found, neighbour, -np.inf).max(axis=1)
+    lo = np.where(found, neighbour, np.inf).min(axis=1)
+    varies = (hi - lo) > 1e-9 * np.maximum(hi, 1e-300)
+    blended = np.zeros(len(area), dtype=bool)
+    blended[ptri[varies]] = True
+    np.maximum.at(upper, ptri, hi)
+    return DensityField(mesh, corner, area_mm2, tri_region, upper, request.mm_per_unit, radius, blended,
+                        tree, pdensity, parea)
+
+
+def uniform_barycentric(rng: np.random.Generator, n: int) -> np.ndarray:
+    """(n, 3) barycentric coordinates of points uniformly distributed over a triangle."""
+    r = rng.random((n, 2))
+    s = np.sqrt(r[:, 0])
+    return np.stack([1.0 - s, s * (1.0 - r[:, 1]), s * r[:, 1]], axis=1)

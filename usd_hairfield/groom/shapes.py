@@ -1,0 +1,149 @@
+"""Hair shapes: linear polylines in the plane of the skin normal and the field direction.
+
+A hair is ``bends + 1`` straight pieces. Its elevation above the skin (degrees from the tangent
+plane, towards the normal) starts at the lift angle; every bend turns it by ``bendAngle``, the
+first away from the skin and the next ones back and forth (a zigzag alternates sides); a gentle
+``droop`` lowers it by up to that many degrees from root to tip. Elevations stay within
+[0°, 180°], so a hair never dives back into the skin. The first segment is exactly at the lift
+angle and starts exactly at the root.
+
+All per-hair randomness is a hash of the hair's index and the plan's salt, so a hair comes out the
+same in whatever chunk it is grown.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .presets import HairType
+
+#: How much a piece's length varies between pieces of one hair (± fraction of the mean).
+PIECE_JITTER = 0.3
+#: Sizes are drawn from normal distributions cut at this fraction of the mean (never ≤ 0).
+SIZE_FLOOR = 0.25
+#: Fewest segments per hair: straight hairs still show their droop and taper.
+MIN_SEGMENTS = 4
+
+
+@dataclass(frozen=True, eq=False)
+class TypeTable:
+    """Per-type shape parameters as arrays (one entry per type), in scene units and radians."""
+
+    length_mean: np.ndarray
+    length_std: np.ndarray
+    diameter_mean: np.ndarray
+    diameter_std: np.ndarray
+    bends: np.ndarray
+    bends_max: np.ndarray
+    bend_angle: np.ndarray
+    tip_taper: np.ndarray
+    droop: np.ndarray
+
+    @classmethod
+    def of(cls, types: tuple[HairType, ...], mm_per_unit: float, length_scale: float) -> "TypeTable":
+        """Convert mm and µm to scene units and degrees to radians."""
+        col = lambda attr: np.array([getattr(t, attr) for t in types], dtype=np.float64)  # noqa: E731
+        length = length_scale / mm_per_unit
+        diameter = 1e-3 / mm_per_unit
+        return cls(col("length_mean") * length, col("length_std") * length,
+                   col("diameter_mean") * diameter, col("diameter_std") * diameter,
+                   col("bends").astype(np.int64), col("bends_max").astype(np.int64),
+                   np.radians(col("bend_angle")), col("tip_taper"), np.radians(col("droop")))
+
+
+def segments_per_piece(pieces: np.ndarray) -> np.ndarray:
+    """Segments each piece gets so that a hair has at least ``MIN_SEGMENTS`` segments."""
+    return np.maximum(1, (MIN_SEGMENTS + pieces - 1) // pieces)
+
+
+def mean_points_per_hair(types: tuple[HairType, ...]) -> float:
+    """Share-weighted mean number of curve points per hair of these types."""
+    shares = np.array([t.fraction for t in types], dtype=np.float64)
+    points = [np.mean(1 + (p := np.arange(t.bends, t.bends_max + 1) + 1) * segments_per_piece(p))
+              for t in types]
+    return float(shares @ points / shares.sum()) if shares.sum() > 0 else float(np.mean(points))
+
+
+def hair_uniforms(salt: int, hair: np.ndarray, stream: np.ndarray | int) -> np.ndarray:
+    """Uniform numbers in [0, 1) keyed by (salt, hair index, stream): splitmix64 of the key."""
+    z = (np.asarray(hair, dtype=np.uint64) * np.uint64(64) + np.asarray(stream, dtype=np.uint64)) \
+        ^ np.uint64(salt)
+    z = z + np.uint64(0x9E3779B97F4A7C15)
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    z = z ^ (z >> np.uint64(31))
+    return (z >> np.uint64(11)).astype(np.float64) * (1.0 / (1 << 53))
+
+
+def _normal(salt: int, hair: np.ndarray, stream: int) -> np.ndarray:
+    """Standard normal numbers (Box–Muller on streams ``stream`` and ``stream + 1``)."""
+    u1 = 1.0 - hair_uniforms(salt, hair, stream)
+    u2 = hair_uniforms(salt, hair, stream + 1)
+    return np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)
+
+
+def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, type_id: np.ndarray,
+                hair: np.ndarray, salt: int, table: TypeTable, lift: float
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Polylines of hairs.
+
+    Parameters
+    ----------
+    root : (h, 3) float64 root positions, scene units.
+    direction, normal : (h, 3) unit tangent field direction and unit skin normal at the roots.
+    type_id : (h,) int index into ``table``.
+    hair : (h,) int64 index of each hair in its plan (keys its random numbers).
+    salt : the plan's random salt.
+    table : per-type parameters.
+    lift : radians between the skin and the first segment.
+
+    Returns
+    -------
+    points : (P, 3) float32 scene units, the root first.
+    counts : (h,) int32 points per hair.
+    widths : (P,) float32 diameters in scene units, tapering from root to tip.
+    """
+    h = len(root)
+    length = np.maximum(table.length_mean[type_id] + table.length_std[type_id] * _normal(salt, hair, 0),
+                        SIZE_FLOOR * table.length_mean[type_id])
+    diameter = np.maximum(
+        table.diameter_mean[type_id] + table.diameter_std[type_id] * _normal(salt, hair, 2),
+        SIZE_FLOOR * table.diameter_mean[type_id])
+    spread = table.bends_max[type_id] - table.bends[type_id] + 1
+    bends = table.bends[type_id] + np.minimum((hair_uniforms(salt, hair, 4) * spread).astype(np.int64),
+                                              spread - 1)
+    pieces = bends + 1
+    per_piece = segments_per_piece(pieces)
+    segments = pieces * per_piece
+    bend = np.minimum(table.bend_angle[type_id], np.pi - lift)
+    droop = np.minimum(table.droop[type_id], lift)
+
+    # One row per segment: its hair, its index in the hair and the piece it belongs to.
+    of = np.repeat(np.arange(h), segments)
+    first_segment = np.cumsum(segments) - segments
+    j = np.arange(len(of)) - first_segment[of]
+    piece = j // per_piece[of]
+    weight = (1.0 + PIECE_JITTER * (2.0 * hair_uniforms(salt, hair[of], 16 + piece) - 1.0)) / per_piece[of]
+    seg_length = length[of] * weight / np.bincount(of, weight, minlength=h)[of]
+    travelled = np.cumsum(seg_length)
+    start = travelled - seg_length
+    start -= start[first_segment][of]
+    elevation = lift + bend[of] * (piece % 2) - droop[of] * (start / length[of])
+    step = seg_length[:, None] * (np.cos(elevation)[:, None] * direction[of]
+                                  + np.sin(elevation)[:, None] * normal[of])
+    walked = np.cumsum(step, axis=0)
+    walked -= (walked - step)[first_segment][of]
+
+    counts = segments + 1
+    first_point = np.cumsum(counts) - counts
+    points = np.empty((len(of) + h, 3), dtype=np.float64)
+    points[first_point] = root
+    tips = first_point[of] + j + 1
+    points[tips] = root[of] + walked
+    along = np.zeros(len(points))
+    along[tips] = (start + seg_length) / length[of]
+    owner = np.repeat(np.arange(h), counts)
+    widths = diameter[owner] * (1.0 - table.tip_taper[type_id][owner] * along ** 2)
+    return points.astype(np.float32), counts.astype(np.int32), widths.astype(np.float32)
