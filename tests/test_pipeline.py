@@ -85,7 +85,8 @@ def test_source_to_sink_flows_along_the_meridians(processed_sphere):
     roots = data["points"][data["starts"]].astype(np.float64)
     direction = data["hairfield:rootDirection"].astype(np.float64)
     normal = roots / np.linalg.norm(roots, axis=1, keepdims=True)
-    south = np.array([0.0, 0.0, -1.0]) - normal[:, 2:3] * normal
+    axis = np.array(data["stage"].GetPrimAtPath("/World/Ball").GetCustomDataByKey("poleAxis"))
+    south = -axis + (normal @ axis)[:, None] * normal
     keep = np.linalg.norm(south, axis=1) > 0.2  # away from the poles, where the meridian is undefined
     south = south[keep] / np.linalg.norm(south[keep], axis=1, keepdims=True)
     angle = np.degrees(np.arccos(np.clip(np.sum(direction[keep] * south, 1), -1, 1)))

@@ -135,6 +135,26 @@ def test_world_transforms_are_applied(tmp_path):
     assert np.nonzero(_pure(pixels, [0]))[0].max() < np.nonzero(_grey(pixels))[0].min()
 
 
+def test_frame_picks_the_time_code_and_defaults_to_the_start(tmp_path):
+    stage = Usd.Stage.CreateNew(str(tmp_path / "anim.usda"))
+    stage.SetStartTimeCode(1)
+    stage.SetEndTimeCode(10)
+    _sphere(stage)
+    translate = UsdGeom.Xform.Define(stage, "/Mover").AddTranslateOp()
+    translate.Set(Gf.Vec3d(0, 0, 0), 1)
+    translate.Set(Gf.Vec3d(0, -2.4, 0), 10)
+    _curves(stage, "/Mover/Hair", [[0, 1.1, 0]], [[1, 0, 0]], [RED])
+    stage.Save()
+    rows = {}
+    for frame in (None, 1, 10):
+        pixels = _read(render_preview(tmp_path / "anim.usda", tmp_path / f"anim_{frame}.png", frame=frame,
+                                      width=WIDTH, height=HEIGHT))
+        sphere = np.nonzero(_grey(pixels))[0]
+        rows[frame] = np.nonzero(_pure(pixels, [0]))[0].mean() - (sphere.min() + sphere.max()) / 2
+    assert rows[None] == rows[1] < -20  # above the sphere at the start
+    assert rows[10] > 20  # below it at frame 10
+
+
 def test_empty_stage_is_a_clear_error(tmp_path):
     stage = Usd.Stage.CreateNew(str(tmp_path / "empty.usda"))
     UsdGeom.Xform.Define(stage, "/World")

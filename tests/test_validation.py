@@ -146,16 +146,18 @@ def _huge_density(stage, prim):
 
 def _nan_point(stage, prim):
     points = UsdGeom.Mesh(prim).GetPointsAttr()
-    values = np.asarray(points.Get(), dtype=np.float32)
+    values = np.array(points.Get(), dtype=np.float32)
     values[5, 1] = np.nan
     points.Set(Vt.Vec3fArray.FromNumpy(values))
 
 
 def _non_manifold(stage, prim):
     mesh = UsdGeom.Mesh(prim)
-    mesh.GetPointsAttr().Set(Vt.Vec3fArray(list(mesh.GetPointsAttr().Get()) + [(1, 0, 1)]))
-    mesh.GetFaceVertexCountsAttr().Set(Vt.IntArray(list(mesh.GetFaceVertexCountsAttr().Get()) + [3]))
-    mesh.GetFaceVertexIndicesAttr().Set(Vt.IntArray(list(mesh.GetFaceVertexIndicesAttr().Get()) + [0, 1, 12]))
+    # Two fins on the boundary edge 0–1: three faces share it.
+    mesh.GetPointsAttr().Set(Vt.Vec3fArray(list(mesh.GetPointsAttr().Get()) + [(0, 0, 1), (1, 0, -1)]))
+    mesh.GetFaceVertexCountsAttr().Set(Vt.IntArray(list(mesh.GetFaceVertexCountsAttr().Get()) + [3, 3]))
+    mesh.GetFaceVertexIndicesAttr().Set(
+        Vt.IntArray(list(mesh.GetFaceVertexIndicesAttr().Get()) + [0, 1, 12, 1, 0, 13]))
 
 
 BROKEN = [
@@ -173,9 +175,9 @@ BROKEN = [
     (_fraction_above_one, "HairTypes", MESH, "hairtype:guard:fraction is 1.5"),
     (_new_type_without_sizes, "HairTypes", MESH, "needs lengthMean and diameterMean"),
     (_unknown_preset, "FieldSettings", MESH, "unknown hairfield:preset 'cat'"),
-    (_lift_angle, "FieldSettings", MESH, "liftAngle must be within 0..90 degrees (got 120)"),
-    (_huge_count, "HairBudget", MESH, "about 1,000,000,000 hairs"),
-    (_huge_density, "HairBudget", MESH, "GiB budget; set hairfield:count"),
+    (_lift_angle, "FieldSettings", MESH, "liftAngle must lie in (0, 90] degrees, not 120"),
+    (_huge_count, "HairBudget", MESH, "the coat would have 1,000,000,000 hairs"),
+    (_huge_density, "HairBudget", MESH, "over the memory budget of 4.0 GiB; set hairfield:count"),
     (_nan_point, "MeshTopology", MESH, "non-finite"),
     (_non_manifold, "MeshTopology", MESH, "non-manifold edge between points 0 and 1"),
 ]
@@ -252,7 +254,7 @@ WARNED = [
                                         "with point 12)"),
     (_bake_without_st, "FieldSettings", MESH, "no primvars:st"),
     (_unrestricted_regions, "Regions", MESH, "is unrestricted"),
-    (_fractions_sum_above_one, "HairTypes", MESH, "sum to 1.656 > 1"),
+    (_fractions_sum_above_one, "HairTypes", MESH, "sum to 1.657 > 1"),
     (_hair_type_on_ungroomed_mesh, "SchemaPlacement", "/Asset/Eye", "HairTypeAPI without HairFieldAPI"),
 ]
 

@@ -32,7 +32,10 @@ def new_stage(path: Path, *, up_axis: str = "Y", meters_per_unit: float = 0.01) 
 
 def sphere_asset(path: Path, *, level: int = 3, radius: float = 1.0, count: int = 3000,
                  source_sink: bool = True, seed: int = 1) -> Path:
-    """An icosphere ``/World/Ball`` (Z poles) with a source at +Z and a sink at −Z."""
+    """An icosphere ``/World/Ball`` with a source at a vertex and a sink at its antipode.
+
+    The source's direction is authored as ``customData`` ``poleAxis`` on the mesh for the tests.
+    """
     from meshes import icosphere_arrays
 
     points, faces = icosphere_arrays(level, radius)
@@ -42,8 +45,10 @@ def sphere_asset(path: Path, *, level: int = 3, radius: float = 1.0, count: int 
     prim = define_mesh(stage, "/World/Ball", points, np.full(len(faces), 3), faces.ravel())
     authoring.apply_hair_field(prim, count=count, seed=seed, lift_angle=20.0)
     if source_sink:
-        north, south = int(np.argmax(points[:, 2])), int(np.argmin(points[:, 2]))
+        north = int(np.argmax(points[:, 2]))
+        south = int(np.argmin(points @ points[north]))
         authoring.set_vertex_constraints(prim, {north: -1.0, south: 1.0})
+        prim.SetCustomDataByKey("poleAxis", Gf.Vec3d(*map(float, points[north] / radius)))
     stage.GetRootLayer().Save()
     return path
 

@@ -157,25 +157,24 @@ def _groom_mesh(stage: Usd.Stage, prim: Usd.Prim, *, method, max_hairs, rest_fra
     xform_path = layers.hair_xform_path(prim.GetPath(), tokens.HAIR_SUFFIX)
     poses = _poses(prim, source)
     hairs_per_type: dict = {}
-    with Sdf.ChangeBlock():
-        hair_xform = UsdGeom.Xform.Define(stage, xform_path)
-        layers.copy_local_transform(UsdGeom.Xformable(prim), hair_xform)
-        for name, start, stop in chunk_ranges(plan.count):
-            coat = grow_chunk(source.mesh, tangent_field, plan, start, stop)
-            curves = curve_io.define_curves(stage, str(xform_path.AppendChild(name)), coat, source.mesh,
-                                            st=source.st, animated=bool(poses))
-            _pose_curves(curves, coat, source.mesh, poses)
-            for type_name, n in zip(coat.type_names, np.bincount(coat.type_id,
-                                                                 minlength=len(coat.type_names))):
-                hairs_per_type[type_name] = hairs_per_type.get(type_name, 0) + int(n)
-        if tangent_field is not None:
-            _define_guides(stage, str(xform_path.AppendChild(tokens.GUIDES)), source, tangent_field)
-        prim.CreateRelationship(tokens.OUTPUT, custom=False).SetTargets([xform_path])
+    hair_xform = UsdGeom.Xform.Define(stage, xform_path)
+    layers.copy_local_transform(UsdGeom.Xformable(prim), hair_xform)
+    for name, start, stop in chunk_ranges(plan.n_hairs):
+        coat = grow_chunk(source.mesh, tangent_field, plan, start, stop)
+        curves = curve_io.define_curves(stage, str(xform_path.AppendChild(name)), coat, source.mesh,
+                                        st=source.st, animated=bool(poses))
+        _pose_curves(curves, coat, source.mesh, poses)
+        for type_name, n in zip(coat.type_names, np.bincount(coat.type_id,
+                                                             minlength=len(coat.type_names))):
+            hairs_per_type[type_name] = hairs_per_type.get(type_name, 0) + int(n)
+    if tangent_field is not None:
+        _define_guides(stage, str(xform_path.AppendChild(tokens.GUIDES)), source, tangent_field)
+    prim.CreateRelationship(tokens.OUTPUT, custom=False).SetTargets([xform_path])
     direction_map = None
     if bake_maps or source.params.bake_direction_map:
         direction_map = _bake_map(prim, source, tangent_field, map_format, hair_path, warnings,
                                   written_maps)
-    return MeshResult(path, str(xform_path), int(plan.count), hairs_per_type, tuple(warnings),
+    return MeshResult(path, str(xform_path), int(plan.n_hairs), hairs_per_type, tuple(warnings),
                       direction_map)
 
 

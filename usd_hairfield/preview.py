@@ -1,8 +1,10 @@
 """A quick software picture of a groomed stage: shaded meshes with their hair curves drawn over them.
 
 Everything is numpy: the meshes are rasterised with a z-buffer and lit by a headlight (two-sided
-Lambert), the hair curves are drawn as one-pixel polylines sampled about twice per pixel along their
-length and depth-tested against the meshes and against each other. Guides (``purpose = "guide"``,
+Lambert), the hair curves are drawn as one-pixel lines through their control points (exact for
+linear curves, the control hull of cubic ones: close enough for a preview), sampled once per pixel,
+depth-tested against the meshes and against each other, and shaded Kajiya–Kay style, darker at the
+root. Polygons are fan-triangulated and smooth-shaded. Guides (``purpose = "guide"``,
 e.g. the field arrows) and invisible prims are left out. The camera looks at the stage's bounds from
 a three-quarter view above the front-right, honouring the stage's up axis.
 """

@@ -23,9 +23,12 @@ import numpy as np
 from pxr import Sdf, Tf, Usd, UsdGeom, UsdValidation
 
 from .errors import HairFieldError, InputError
+from .groom.budget import check_budget, estimate_hairs
 from .groom.presets import PRESETS, resolve_types
+from .groom.request import CoatRequest, check_request
 from .mesh.read import find_groomed_meshes, read_hair_types, read_mesh_input, read_params, read_points
 from .mesh.topology import build_trimesh
+from .pipeline import coat_request
 from .schema import tokens
 
 ERROR = "error"
@@ -35,11 +38,6 @@ WARNING = "warning"
 #: is not one yet) and shader compliance, which needs the renderers' Sdr shader plugins.
 USD_EXCLUDED_KEYWORDS = frozenset({"UsdzValidators"})
 USD_EXCLUDED_VALIDATORS = frozenset({"usdShadeValidators:ShaderSdrCompliance"})
-
-#: Bytes one hair takes in memory while it is grown and written, used only when the groom stage
-#: offers no estimate of its own (about 8 points of float3 with widths plus the uniform primvars of
-#: SPEC §5, twice over for the working copy; an estimate, not a measurement).
-FALLBACK_BYTES_PER_HAIR = 512
 
 _PREFIX = tokens.PLUGIN_NAME + ":"
 #: Constraint primvars → the interpolations the mesh stage accepts for them (SPEC §2.1).
@@ -291,14 +289,23 @@ def _constraint_primvars(prim: Usd.Prim):
 
 @_validator("FieldSettings")
 def _field_settings(prim: Usd.Prim):
-    """The HairFieldAPI settings are in range (count >= 0, liftAngle within 0..90 degrees,
-    lengthScale > 0, ...), the preset is known, and a mesh baking a direction map has primvars:st."""
+    """The HairFieldAPI settings are in range (count >= 0, liftAngle in (0, 90] degrees,
+    lengthScale > 0, regionBlend >= 0, edgeWeight >= 0, metersPerUnit > 0), the preset is known, and a mesh baking a direction map has primvars:st."""
     found = []
     try:
         params = read_params(prim)
     except HairFieldError as exc:
         # read_params joins every out-of-range setting into one message: report them one by one.
         return [(ERROR, part) for part in exc.problem.split("; ")]
+    mm_per_unit = UsdGeom.GetStageMetersPerUnit(prim.GetStage()) * 1000.0
+    settings = dict(count=params.count, lift_angle=params.lift_angle, length_scale=params.length_scale,
+                    region_blend=params.region_blend, mm_per_unit=mm_per_unit)
+    for key, value in settings.items():
+        # One setting at a time against the groom stage's own rules, so that every bad one is listed.
+        try:
+            check_request(CoatRequest(**{key: value}))
+        except HairFieldError as exc:
+            found.append((ERROR, exc.problem))
     if params.preset not in PRESETS:
         found.append((ERROR, f"unknown {tokens.PRESET} {params.preset!r} (known: {', '.join(PRESETS)})"))
     has_st = UsdGeom.PrimvarsAPI(prim).HasPrimvar(tokens.ST.removeprefix("primvars:"))
@@ -417,19 +424,20 @@ def _coverage(prim: Usd.Prim):
 @_validator("HairBudget")
 def _hair_budget(prim: Usd.Prim):
     """The number of hairs (hairfield:count, or density × area in mm² through the stage's
-    metersPerUnit) stays under the groom stage's memory guard."""
+    metersPerUnit) fits the groom stage's memory budget."""
     source = _mesh_input(prim)
-    if (source is None or source.params.preset not in PRESETS
-            or source.density_interpolation not in (None, *_PRIMVAR_DOMAINS[tokens.DENSITY_PRIMVAR])):
+    if source is None:
         return []
-    hairs = source.params.count or _estimated_hairs(source)
-    memory = hairs * FALLBACK_BYTES_PER_HAIR
-    budget = _memory_budget()
-    if memory <= budget:
+    request = coat_request(source, method="field", max_hairs=None)
+    try:
+        # Bad settings, types or densities are other validators' findings, not budget problems.
+        check_request(request)
+        types = resolve_types(request.preset, request.hair_types)
+        hairs = estimate_hairs(source.mesh, request)
+    except HairFieldError:
         return []
-    return [(ERROR, f"about {hairs:,} hairs need about {memory / 2**30:.1f} GiB, over the "
-                    f"{budget / 2**30:.1f} GiB budget; set {tokens.COUNT} or lower "
-                    f"{tokens.DENSITY_PRIMVAR} / the regions' {tokens.REGION_DENSITY}")]
+    check_budget(hairs, request, types)
+    return []
 
 
 # Readers shared by the checks ------------------------------------------------------------------------
@@ -463,31 +471,3 @@ def _readable_params(prim: Usd.Prim) -> bool:
     except HairFieldError:
         return False
     return True
-
-
-def _estimated_hairs(source) -> int:
-    """Hairs from density × area (regions, then the density primvar, then the preset), through the
-    groom stage's own estimate when it has one."""
-    from .groom.request import CoatRequest, DensityPrimvar, Region
-
-    density = None
-    if source.density_values is not None:
-        density = DensityPrimvar(source.density_values, source.density_interpolation)
-    request = CoatRequest(preset=source.params.preset, mm_per_unit=source.meters_per_unit * 1000.0,
-                          regions=tuple(Region(r.name, r.faces, r.density) for r in source.regions),
-                          density=density)
-    try:
-        from .groom.budget import estimate_hairs
-    except ImportError:
-        from .groom.density import corner_density, triangle_areas_mm2, triangle_regions
-
-        corners = corner_density(source.mesh, request, triangle_regions(source.mesh, request))
-        areas = triangle_areas_mm2(source.mesh, request.mm_per_unit)
-        return int(round(float(np.sum(np.nan_to_num(areas) * np.mean(corners, axis=1)))))
-    return int(estimate_hairs(source.mesh, request))
-
-
-def _memory_budget() -> int:
-    from .groom.request import CoatRequest
-
-    return CoatRequest().memory_budget

@@ -266,7 +266,6 @@ def mouse_regions(directions: np.ndarray, triangles: np.ndarray) -> dict[str, np
     is ``shoulder`` then ``back`` (rump and tail stub included) and the lower half is ``belly``.
     Returns face indices per region name, sorted, together covering every face once.
     """
-    axial, azimuth = mouse_parameters(directions)
     centre = directions[triangles].mean(axis=1)
     s, a = mouse_parameters(centre / np.linalg.norm(centre, axis=1, keepdims=True))
     legs = leg_weight(s, a) > 0.3

@@ -96,9 +96,9 @@ MOUSE = (
     # three to four alternating bends [D26, S07]; thinnest type [S07]; 12 µm is an estimate.
     HairType("zigzag", 0.715, 5.5, 0.6, 12.0, 2.0, bends=3, bends_max=4, bend_angle=70.0, droop=5.0,
              tip_taper=0.7, color=(0.30, 0.50, 0.90)),
-    # mystacial whiskers [DM09]: 5–30 mm long [IW75] (mean, spread estimates); 90 µm at the base and
+    # mystacial whiskers [DM09]: 5–30 mm long [IW75] (mean, spread estimates); 80 µm at the base and
     # 2 % of the pad's hairs (about 30 whiskers on a pad of ~25 mm² at ~60 hairs/mm²) are estimates.
-    HairType("vibrissa", 0.02, 15.0, 6.0, 90.0, 25.0, droop=15.0, tip_taper=0.95,
+    HairType("vibrissa", 0.02, 15.0, 6.0, 80.0, 20.0, droop=15.0, tip_taper=0.95,
              color=(0.95, 0.95, 0.95), regions=WHISKER_REGIONS),
 )
 

@@ -21,8 +21,13 @@ from .presets import HairType
 
 #: How much a piece's length varies between pieces of one hair (± fraction of the mean).
 PIECE_JITTER = 0.3
-#: Sizes are drawn from normal distributions cut at this fraction of the mean (never ≤ 0).
+#: Sizes are drawn from normal distributions cut at ±2.5 standard deviations and at this fraction
+#: of the mean (never ≤ 0).
 SIZE_FLOOR = 0.25
+SIZE_CUT = 2.5
+#: Tips are not drawn thinner than this (µm) unless the hair itself is thinner: the thinnest mouse
+#: hairs are about this at the tip, and thinner curves only alias in a render.
+MIN_WIDTH_UM = 5.0
 #: Fewest segments per hair: straight hairs still show their droop and taper.
 MIN_SEGMENTS = 4
 
@@ -40,6 +45,7 @@ class TypeTable:
     bend_angle: np.ndarray
     tip_taper: np.ndarray
     droop: np.ndarray
+    min_width: float
 
     @classmethod
     def of(cls, types: tuple[HairType, ...], mm_per_unit: float, length_scale: float) -> "TypeTable":
@@ -50,7 +56,8 @@ class TypeTable:
         return cls(col("length_mean") * length, col("length_std") * length,
                    col("diameter_mean") * diameter, col("diameter_std") * diameter,
                    col("bends").astype(np.int64), col("bends_max").astype(np.int64),
-                   np.radians(col("bend_angle")), col("tip_taper"), np.radians(col("droop")))
+                   np.radians(col("bend_angle")), col("tip_taper"), np.radians(col("droop")),
+                   MIN_WIDTH_UM * diameter)
 
 
 def segments_per_piece(pieces: np.ndarray) -> np.ndarray:
@@ -84,6 +91,12 @@ def _normal(salt: int, hair: np.ndarray, stream: int) -> np.ndarray:
     return np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)
 
 
+def _size(mean: np.ndarray, std: np.ndarray, salt: int, hair: np.ndarray, stream: int) -> np.ndarray:
+    """Normal sizes cut at ``SIZE_CUT`` standard deviations and at ``SIZE_FLOOR`` of the mean."""
+    z = np.clip(_normal(salt, hair, stream), -SIZE_CUT, SIZE_CUT)
+    return np.maximum(mean + std * z, SIZE_FLOOR * mean)
+
+
 def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, type_id: np.ndarray,
                 hair: np.ndarray, salt: int, table: TypeTable, lift: float
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -106,11 +119,8 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
     widths : (P,) float32 diameters in scene units, tapering from root to tip.
     """
     h = len(root)
-    length = np.maximum(table.length_mean[type_id] + table.length_std[type_id] * _normal(salt, hair, 0),
-                        SIZE_FLOOR * table.length_mean[type_id])
-    diameter = np.maximum(
-        table.diameter_mean[type_id] + table.diameter_std[type_id] * _normal(salt, hair, 2),
-        SIZE_FLOOR * table.diameter_mean[type_id])
+    length = _size(table.length_mean[type_id], table.length_std[type_id], salt, hair, 0)
+    diameter = _size(table.diameter_mean[type_id], table.diameter_std[type_id], salt, hair, 2)
     spread = table.bends_max[type_id] - table.bends[type_id] + 1
     bends = table.bends[type_id] + np.minimum((hair_uniforms(salt, hair, 4) * spread).astype(np.int64),
                                               spread - 1)
@@ -120,30 +130,30 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
     bend = np.minimum(table.bend_angle[type_id], np.pi - lift)
     droop = np.minimum(table.droop[type_id], lift)
 
-    # One row per segment: its hair, its index in the hair and the piece it belongs to.
-    of = np.repeat(np.arange(h), segments)
-    first_segment = np.cumsum(segments) - segments
-    j = np.arange(len(of)) - first_segment[of]
-    piece = j // per_piece[of]
-    weight = (1.0 + PIECE_JITTER * (2.0 * hair_uniforms(salt, hair[of], 16 + piece) - 1.0)) / per_piece[of]
-    seg_length = length[of] * weight / np.bincount(of, weight, minlength=h)[of]
-    travelled = np.cumsum(seg_length)
-    start = travelled - seg_length
-    start -= start[first_segment][of]
-    elevation = lift + bend[of] * (piece % 2) - droop[of] * (start / length[of])
-    step = seg_length[:, None] * (np.cos(elevation)[:, None] * direction[of]
-                                  + np.sin(elevation)[:, None] * normal[of])
-    walked = np.cumsum(step, axis=0)
-    walked -= (walked - step)[first_segment][of]
+    # A (hair, segment) grid: sums run along each row, so a hair's bytes do not depend on its chunk.
+    j = np.arange(segments.max(initial=0))[None, :]
+    valid = j < segments[:, None]
+    piece = j // per_piece[:, None]
+    jitter = hair_uniforms(salt, hair[:, None], 16 + piece)
+    weight = np.where(valid, 1.0 + PIECE_JITTER * (2.0 * jitter - 1.0), 0.0) / per_piece[:, None]
+    seg_length = length[:, None] * weight / weight.sum(axis=1, keepdims=True)
+    travelled = np.cumsum(seg_length, axis=1)
+    elevation = lift + bend[:, None] * (piece % 2) - droop[:, None] * ((travelled - seg_length)
+                                                                       / length[:, None])
+    step = seg_length[..., None] * (np.cos(elevation)[..., None] * direction[:, None, :]
+                                    + np.sin(elevation)[..., None] * normal[:, None, :])
+    walked = root[:, None, :] + np.cumsum(step, axis=1)
 
     counts = segments + 1
     first_point = np.cumsum(counts) - counts
-    points = np.empty((len(of) + h, 3), dtype=np.float64)
-    points[first_point] = root
-    tips = first_point[of] + j + 1
-    points[tips] = root[of] + walked
+    points = np.empty((int(counts.sum()), 3), dtype=np.float64)
     along = np.zeros(len(points))
-    along[tips] = (start + seg_length) / length[of]
+    points[first_point] = root
+    tips = np.ones(len(points), dtype=bool)
+    tips[first_point] = False
+    points[tips] = walked[valid]
+    along[tips] = (travelled / length[:, None])[valid]
     owner = np.repeat(np.arange(h), counts)
-    widths = diameter[owner] * (1.0 - table.tip_taper[type_id][owner] * along ** 2)
+    floor = np.minimum(diameter, table.min_width)[owner]
+    widths = np.maximum(diameter[owner] * (1.0 - table.tip_taper[type_id][owner] * along ** 2), floor)
     return points.astype(np.float32), counts.astype(np.int32), widths.astype(np.float32)

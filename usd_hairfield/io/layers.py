@@ -100,17 +100,33 @@ def hair_xform_path(mesh_path: Sdf.Path, suffix: str) -> Sdf.Path:
 
 
 def copy_local_transform(source: UsdGeom.Xformable, target: UsdGeom.Xformable) -> None:
-    """Give ``target`` the local transform of ``source`` (time-sampled where it is)."""
-    times = source.GetTimeSamples()
-    if not source.GetOrderedXformOps() and not source.GetResetXformStack():
-        return
+    """Give ``target`` the local transform of ``source``, op for op and sample for sample.
+
+    Copying the ops themselves (rather than baked matrices) keeps the interpolation between time
+    samples identical, so the hair never slides off an animated mesh between frames. Inverse ops
+    fall back to one matrix per time sample.
+    """
+    ops = source.GetOrderedXformOps()
     target.SetResetXformStack(source.GetResetXformStack())
-    op = target.MakeMatrixXform()
-    if times:
-        for time in times:
-            op.Set(source.GetLocalTransformation(time), time)
-    else:
-        op.Set(source.GetLocalTransformation(Usd.TimeCode.Default()))
+    if not ops:
+        return
+    if any(op.IsInverseOp() for op in ops):
+        matrix = target.MakeMatrixXform()
+        for time in source.GetTimeSamples() or [Usd.TimeCode.Default()]:
+            matrix.Set(source.GetLocalTransformation(time), time)
+        return
+    copied = []
+    for op in ops:
+        suffix = ":".join(op.SplitName()[2:])
+        new = target.AddXformOp(op.GetOpType(), op.GetPrecision(), suffix)
+        attr = op.GetAttr()
+        default = attr.Get(Usd.TimeCode.Default())
+        if default is not None:
+            new.Set(default)
+        for time in attr.GetTimeSamples():
+            new.Set(attr.Get(time), time)
+        copied.append(new)
+    target.SetXformOpOrder(copied, source.GetResetXformStack())
 
 
 def _relative(path: Path, start: Path) -> str:

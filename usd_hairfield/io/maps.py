@@ -93,11 +93,11 @@ def tangent_frames(mesh: TriMesh, st: np.ndarray, triangle: np.ndarray, barycent
     if normals is None:
         normals = np.einsum("hk,hkj->hj", barycentric, vertex_normals(mesh)[mesh.triangles[triangle]])
     normal = normalize_rows(np.asarray(normals, dtype=np.float64))
-    dpdu, dpdv = _uv_derivatives(mesh, np.asarray(st, dtype=np.float64), triangle)
-    tangent = _project(dpdu, normal)
+    dpdu, dpdv = _uv_derivatives(mesh, np.asarray(st, dtype=np.float64))
+    tangent = _project(dpdu[triangle], normal)
     tiny = _tiny_length(mesh)
     missing = np.linalg.norm(tangent, axis=1) <= tiny
-    tangent[missing] = np.cross(_project(dpdv[missing], normal[missing]), normal[missing])
+    tangent[missing] = np.cross(_project(dpdv[triangle[missing]], normal[missing]), normal[missing])
     missing = np.linalg.norm(tangent, axis=1) <= tiny
     # Any axis not parallel to N gives a tangent; pick the world axis least aligned with it.
     axis = np.eye(3)[np.argmin(np.abs(normal[missing]), axis=1)]
@@ -293,13 +293,13 @@ def _field_on_frame(mesh, st, field, tri, bary) -> np.ndarray:
     return normalize_rows(rg, fallback=(1.0, 0.0), tiny=1e-12)
 
 
-def _uv_derivatives(mesh: TriMesh, st: np.ndarray, triangle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(h, 3) ``∂P/∂u`` and ``∂P/∂v`` of the given triangles (zero where the UVs are degenerate)."""
-    p = mesh.points[mesh.triangles[triangle]]
-    uv = st[triangle]
+def _uv_derivatives(mesh: TriMesh, st: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(m, 3) ``∂P/∂u`` and ``∂P/∂v`` of every triangle, scene units per UV unit (zero where the UVs are
+    degenerate)."""
+    p = mesh.points[mesh.triangles]
     dp1, dp2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
-    du1, dv1 = (uv[:, 1] - uv[:, 0]).T
-    du2, dv2 = (uv[:, 2] - uv[:, 0]).T
+    du1, dv1 = (st[:, 1] - st[:, 0]).T
+    du2, dv2 = (st[:, 2] - st[:, 0]).T
     det = du1 * dv2 - du2 * dv1
     ok = np.isfinite(det) & (np.abs(det) > 1e-30)
     inv = np.divide(1.0, det, out=np.zeros_like(det), where=ok)[:, None]
