@@ -120,7 +120,7 @@ def test_sizes_rank_and_widths_are_diameters(mouse):
               if (coat.type_id == i).any()}
     assert min(mean_d, key=mean_d.get) == "zigzag"
     microns = coat.widths * 1000.0                     # scene unit = 1 mm
-    assert microns.min() >= 0.5 and microns.max() <= 150.0
+    assert microns.min() >= 5.0 and microns.max() <= 150.0
     assert 5.0 <= root_width.min() * 1000 and root_width.max() * 1000 <= 150.0
     owner = np.repeat(np.arange(coat.n_hairs), coat.curve_vertex_counts)
     same = owner[1:] == owner[:-1]

@@ -262,6 +262,23 @@ def test_map_agrees_with_root_directions_on_unseen_uvs(torus_maps):
     assert np.median(_angles_deg(nearest[:, :2], expected)) < 4.0
 
 
+def test_map_of_the_solved_field_agrees_with_its_root_directions(tmp_path):
+    from usd_hairfield.field import FieldConstraints, solve_field
+
+    mesh, st, _ = _torus_with_atlas(24, 12)
+    constraints = FieldConstraints.none(mesh.n_points, len(mesh.triangles), mesh.n_edges)
+    constraints.vertex[[0, mesh.n_points // 2 + 6]] = [-1.0, 1.0]          # a source and a sink
+    field = solve_field(mesh, constraints)
+    png = bake_direction_map(mesh, st, field, tmp_path / "solved.png", resolution=256)
+    triangle, bary = _random_roots(mesh, 2000, seed=3)
+    t, b = _reference_frames(mesh, st, triangle, field.normals(mesh, triangle, bary))
+    direction = field.directions(mesh, triangle, bary)
+    expected = np.stack([np.einsum("hj,hj->h", direction, t), np.einsum("hj,hj->h", direction, b)], axis=1)
+    sampled = sample_bilinear(read_image(png), np.einsum("hk,hkj->hj", bary, st[triangle]))
+    assert np.median(_angles_deg(2.0 * sampled[:, :2] - 1.0, expected)) < 4.0
+    assert (sampled[:, 3] > 0).all()
+
+
 def test_files_have_the_asked_resolution_and_formats(torus_maps):
     *_, exr, png = torus_maps
     for path, fmt in ((exr, oiio.HALF), (png, oiio.UINT8)):

@@ -18,7 +18,7 @@ from usd_hairfield.validation import Problem, register_validators, validate, val
 MESH = "/Asset/Body"
 
 
-def _plane(stage, path, nx=3, ny=2, offset=0.0):
+def _plane(nx=3, ny=2, offset=0.0):
     """A grid of nx × ny unit quads in z = 0 (scene units), shifted by ``offset`` along x."""
     xs, ys = np.meshgrid(np.arange(nx + 1) + offset, np.arange(ny + 1))
     points = np.stack([xs.ravel(), ys.ravel(), np.zeros(xs.size)], axis=1)
@@ -35,7 +35,7 @@ def good_asset(meters_per_unit=0.01):
     UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
     stage.SetDefaultPrim(UsdGeom.Xform.Define(stage, "/Asset").GetPrim())
     mesh = UsdGeom.Mesh.Define(stage, MESH)
-    points, counts, indices = _plane(stage, MESH)
+    points, counts, indices = _plane()
     mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(points.astype(np.float32)))
     mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(counts.astype(np.int32)))
     mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(indices.astype(np.int32)))
@@ -161,9 +161,11 @@ def _non_manifold(stage, prim):
 
 
 BROKEN = [
-    (_wrong_size, "ConstraintPrimvars", MESH, "vertexConstraint has 10 values but vertex interpolation needs 12"),
+    (_wrong_size, "ConstraintPrimvars", MESH,
+     "vertexConstraint has 10 values but vertex interpolation needs 12"),
     (_wrong_interpolation, "ConstraintPrimvars", MESH, "faceConstraint has interpolation 'faceVarying'"),
-    (_bad_indexed, "ConstraintPrimvars", MESH, "edgeConstraint has 3 values but faceVarying interpolation needs 24"),
+    (_bad_indexed, "ConstraintPrimvars", MESH,
+     "edgeConstraint has 3 values but faceVarying interpolation needs 24"),
     (_nan_constraint, "ConstraintPrimvars", MESH, "1 non-finite"),
     (_negative_density_primvar, "ConstraintPrimvars", MESH, "density has 1 negative values"),
     (_api_on_xform, "SchemaPlacement", "/Asset/Rig", "HairFieldAPI may only apply to a Mesh"),
@@ -220,7 +222,7 @@ def _no_constraints(stage, prim):
 def _free_component(stage, prim):
     """A second, unconstrained plane in the same mesh (an eyeball, say)."""
     mesh = UsdGeom.Mesh(prim)
-    points, counts, indices = _plane(stage, MESH, offset=10.0)
+    points, counts, indices = _plane(offset=10.0)
     old = np.asarray(mesh.GetPointsAttr().Get())
     mesh.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(np.concatenate([old, points]).astype(np.float32)))
     mesh.GetFaceVertexCountsAttr().Set(Vt.IntArray([4] * 12))

@@ -103,6 +103,10 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
                         tokens.HAIR_FIELD_API)
         with Progress(len(prims), "usdhair: grooming", enabled=progress) as bar:
             for prim in prims:
+                if prim.IsInstanceProxy():
+                    _skip_instance(prim)
+                    bar.advance()
+                    continue
                 results.append(_groom_mesh(stage, prim, method=method, max_hairs=max_hairs,
                                            rest_frame=rest_frame, bake_maps=bake_maps,
                                            map_format=map_format, hair_path=hair_path,
@@ -117,6 +121,17 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
             raise exc.located(file=str(input_path))
         raise
     return ProcessResult(input_path, hair_path, groomed_path, tuple(results))
+
+
+def _skip_instance(prim: Usd.Prim) -> None:
+    """Meshes inside instances are skipped: USD cannot author on instance proxies."""
+    root = prim
+    while root and not root.IsInstance():
+        root = root.GetParent()
+    log.warning("%s: skipped, the mesh is inside the instance %s and USD cannot author hair on "
+                "instance proxies; groom the referenced asset itself (its hair is then instanced "
+                "with it) or set instanceable = false on %s", prim.GetPath(), root.GetPath(),
+                root.GetPath())
 
 
 def coat_request(source: MeshInput, *, method: str, max_hairs: int | None,
@@ -137,9 +152,6 @@ def coat_request(source: MeshInput, *, method: str, max_hairs: int | None,
 def _groom_mesh(stage: Usd.Stage, prim: Usd.Prim, *, method, max_hairs, rest_frame, bake_maps,
                 map_format, hair_path: Path, wind_direction, written_maps: list) -> MeshResult:
     path = str(prim.GetPath())
-    if prim.IsInstanceProxy():
-        raise InputError("the mesh is inside an instance; hair cannot be authored on an instance proxy "
-                         "(groom the prototype's asset, or make the instance non-instanceable)", prim=path)
     source = read_mesh_input(prim, rest_time=rest_frame)
     time = Usd.TimeCode.Default() if source.rest_time is None else Usd.TimeCode(source.rest_time)
     down = to_mesh_local(prim, world_down(source.up_axis), time)

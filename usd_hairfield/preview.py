@@ -21,6 +21,7 @@ from pxr import Usd, UsdGeom
 
 from .errors import InputError, OutputError
 from .io.atomic import atomic_path
+from .mesh.geometry import point_normals
 from .mesh.topology import fan_triangulate
 from .schema import tokens
 
@@ -156,13 +157,8 @@ def _mesh_triangles(prim: Usd.Prim, world: np.ndarray, time: Usd.TimeCode):
     tri_face, tri_corner = fan_triangulate(counts)
     triangles = indices[tri_corner]
     corners = world[triangles]
-    cross = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
-    # Area-weighted vertex normals; two-sided lighting later makes the winding irrelevant.
-    sums = np.zeros_like(world)
-    for corner in range(3):
-        np.add.at(sums, triangles[:, corner], cross)
-    length = np.linalg.norm(sums, axis=1, keepdims=True)
-    normals = np.divide(sums, length, out=np.zeros_like(sums), where=length > 0)
+    # Two-sided lighting later makes the winding irrelevant.
+    normals = point_normals(world, triangles)
     color = _display_color(prim, time, len(counts), DEFAULT_SKIN)[tri_face]
     return corners, normals[triangles], color
 

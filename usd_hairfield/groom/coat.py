@@ -19,7 +19,8 @@ from .budget import check_budget, estimate_hairs
 from .density import density_field
 from .presets import HairType, resolve_types, straight_type
 from .request import CoatRequest, check_request
-from .roots import allocate, blue_noise_roots, white_noise_roots
+from .roots import blue_noise_roots, white_noise_roots
+from .sampling import allocate
 from .shapes import TypeTable, grow_shapes
 
 

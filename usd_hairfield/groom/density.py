@@ -3,8 +3,9 @@
 The hard density is linear on every triangle (its three corner values): constant on regions and for
 constant/uniform primvars, interpolated for vertex and faceVarying primvars. With a region blend of
 width ``w`` (scene units) the density at a point is the area-weighted mean of the hard density over
-the surface within ``w / 2`` (kernel ``(1 − (r / (w/2))²)²``), so a step between two regions becomes a
-smooth ramp ``w`` wide centred on the border while the interior of each region keeps its own value.
+the surface within ``w / 2`` (a disk kernel), so a step between two straight region borders becomes
+a smooth ramp exactly ``w`` wide centred on the border (the semicircle distribution's CDF: 50 % at
+the border, 80 % a quarter of ``w`` beyond it) while the interior of each region keeps its value.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from ..mesh.topology import TriMesh
 from ..schema import tokens
 from .presets import preset_density
 from .request import CoatRequest
+from .sampling import allocate, uniform_barycentric
 
 #: Probes per kernel radius along a line: ~28 probes inside every kernel disk.
 _PROBES_PER_RADIUS = 3.0
@@ -140,8 +142,7 @@ class DensityField:
         dist, idx = dist.reshape(len(positions), k), idx.reshape(len(positions), k)
         found = np.isfinite(dist)
         idx = np.where(found, idx, 0)
-        q = np.where(found, dist / self.blend_radius, 1.0)
-        w = self.probe_area[idx] * (1.0 - q * q) ** 2
+        w = np.where(found, self.probe_area[idx], 0.0)
         total = w.sum(axis=1)
         value = (w * self.probe_density[idx]).sum(axis=1)
         return np.where(total > 0, value / np.where(total > 0, total, 1.0), fallback)
@@ -161,13 +162,12 @@ def density_field(mesh: TriMesh, request: CoatRequest, rng: np.random.Generator 
     # Probes: random points standing for equal bits of area, dense enough that every kernel disk
     # holds a few dozen of them.
     area = area_mm2 / request.mm_per_unit ** 2
-    spacing = max(radius / _PROBES_PER_RADIUS, np.sqrt(area.sum() / _MAX_PROBES))
-    per_tri = np.where(area > 0, np.maximum(1, np.rint(area / spacing ** 2)), 0).astype(np.int64)
-    ptri = np.repeat(np.arange(len(area)), per_tri)
+    n_probes = int(min(_MAX_PROBES, np.ceil(area.sum() * (_PROBES_PER_RADIUS / radius) ** 2)))
+    ptri = np.repeat(np.arange(len(area)), allocate(n_probes, area))
     pbary = uniform_barycentric(rng, len(ptri))
     ppos = np.einsum("ij,ijk->ik", pbary, mesh.points[mesh.triangles[ptri]])
     pdensity = np.einsum("ij,ij->i", corner[ptri], pbary)
-    parea = area[ptri] / per_tri[ptri]
+    parea = np.full(len(ptri), area.sum() / len(ptri))
     tree = cKDTree(ppos)
 
     # Where the hard density is not the same over the whole kernel disk, blending changes it; the
@@ -185,10 +185,3 @@ def density_field(mesh: TriMesh, request: CoatRequest, rng: np.random.Generator 
     np.maximum.at(upper, ptri, hi)
     return DensityField(mesh, corner, area_mm2, tri_region, upper, request.mm_per_unit, radius, blended,
                         tree, pdensity, parea)
-
-
-def uniform_barycentric(rng: np.random.Generator, n: int) -> np.ndarray:
-    """(n, 3) barycentric coordinates of points uniformly distributed over a triangle."""
-    r = rng.random((n, 2))
-    s = np.sqrt(r[:, 0])
-    return np.stack([1.0 - s, s * (1.0 - r[:, 1]), s * r[:, 1]], axis=1)

@@ -15,7 +15,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..errors import ConstraintError
-from .density import DensityField, uniform_barycentric
+from .density import DensityField
+from .sampling import allocate, uniform_barycentric
 
 #: White-noise candidates drawn per root. Measured on a plane (coefficient of variation of the
 #: nearest-neighbour distance; white noise gives 0.52): 2 → 0.18, 3 → 0.15 at 2× the cost.
@@ -24,20 +25,6 @@ CANDIDATES_PER_HAIR = 2
 #: overshoots the wanted count by ~5–10 %: the trim then removes the latest darts and no filling in
 #: (which puts roots closer than the radius) is needed.
 RADIUS_FACTOR = 0.53
-
-
-def allocate(total: int, weights: np.ndarray) -> np.ndarray:
-    """Integer counts summing to ``total`` in proportion to ``weights`` (largest remainder)."""
-    weights = np.asarray(weights, dtype=np.float64)
-    if total <= 0 or weights.sum() <= 0:
-        return np.zeros(len(weights), dtype=np.int64)
-    quota = total * weights / weights.sum()
-    counts = np.floor(quota).astype(np.int64)
-    short = total - int(counts.sum())
-    if short > 0:
-        # Ties are broken by index (stable sort) so the allocation is deterministic.
-        counts[np.argsort(-(quota - counts), kind="stable")[:short]] += 1
-    return counts
 
 
 def white_noise_roots(density: DensityField, n: int, rng: np.random.Generator

@@ -409,7 +409,10 @@ def _resolve_path(path: Path, file_format: str | None) -> tuple[Path, str]:
 
 
 def _check_resolution(resolution) -> int:
-    res = int(resolution)
+    try:
+        res = int(resolution)
+    except (TypeError, ValueError):
+        res = 0
     if res != resolution or not 1 <= res <= 32768:
         raise MapError(f"direction map resolution must be an integer in 1..32768, not {resolution!r}")
     return res

@@ -43,11 +43,23 @@ def vertex_normals(mesh: TriMesh) -> np.ndarray:
 
     Points without a usable triangle get ``(0, 0, 1)`` so that the result is always finite.
     """
-    cross = triangle_cross(mesh)
+    return point_normals(mesh.points, mesh.triangles)
+
+
+def point_normals(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """(n, 3) unit area-weighted normals of any triangle soup (no manifold or topology needed).
+
+    Parameters
+    ----------
+    points : (n, 3) float array.
+    triangles : (m, 3) int array of point indices.
+    """
+    p = points[triangles]
+    cross = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
     cross[~np.isfinite(cross).all(axis=1)] = 0.0
-    sums = np.zeros_like(mesh.points)
+    sums = np.zeros(points.shape, dtype=np.float64)
     for corner in range(3):
-        np.add.at(sums, mesh.triangles[:, corner], cross)
+        np.add.at(sums, triangles[:, corner], cross)
     return normalize_rows(sums, fallback=(0.0, 0.0, 1.0))
 
 

@@ -1,47 +1,29 @@
-"""The publish-hook check: the package's validators in USD's ``UsdValidation`` registry, and ``validate()``.
+"""The checks behind the package's validators: each takes one prim and returns its problems.
 
-Every validator is registered under the keyword ``hairfield`` and named ``usdHairField:<Check>``, so
-any tool driving USD's validation framework (``UsdValidation.ValidationContext(keywords=["hairfield"])``)
-runs them. :func:`validate` runs them together with USD's own validators and returns every problem it
-finds, each with its prim path: it never stops at the first one.
-
-Like ``pipeline.py`` this module sits at the USD end of the flow: it reads the stage with the mesh
-stage's readers and hands plain arrays to the numpy stages (topology, presets, density).
-
-Severity: an *error* is input the pipeline refuses or would have to guess about (a primvar of the
-wrong size, a negative density, an unknown preset); a *warning* is input the pipeline handles with a
-stated fallback (a mesh without constraints, an ``unrestricted`` region family, fractions above 1).
+A check returns ``[(severity, message)]`` or ``[(severity, message, prim_path)]`` where the problem is
+about another prim than the one checked (a region's GeomSubset). Each reads the stage with the mesh
+stage's readers and applies the rules of the stage that uses the value (topology, presets, groom
+request, budget), so that what passes here is what the pipeline accepts. The rules themselves, as
+the registry shows them, are ``CHECKS`` in :mod:`usd_hairfield.validation`.
 """
 
 from __future__ import annotations
 
-import os
-from dataclasses import dataclass
-from typing import Callable
-
 import numpy as np
-from pxr import Sdf, Tf, Usd, UsdGeom, UsdValidation
+from pxr import Usd, UsdGeom
 
-from .errors import HairFieldError, InputError
-from .groom.budget import check_budget, estimate_hairs
-from .groom.presets import PRESETS, resolve_types
-from .groom.request import CoatRequest, check_request
-from .mesh.read import find_groomed_meshes, read_hair_types, read_mesh_input, read_params, read_points
-from .mesh.topology import build_trimesh
-from .pipeline import coat_request
-from .schema import tokens
+from ..errors import HairFieldError
+from ..groom.budget import check_budget, estimate_hairs
+from ..groom.presets import PRESETS, resolve_types
+from ..groom.request import CoatRequest, check_request
+from ..mesh.read import read_hair_types, read_mesh_input, read_params, read_points
+from ..mesh.topology import build_trimesh
+from ..pipeline import coat_request
+from ..schema import tokens
+from . import ERROR, WARNING
 
-ERROR = "error"
-WARNING = "warning"
-
-#: USD validators ``validate()`` leaves out: rules for ``.usdz`` packages (an asset being published
-#: is not one yet) and shader compliance, which needs the renderers' Sdr shader plugins.
-USD_EXCLUDED_KEYWORDS = frozenset({"UsdzValidators"})
-USD_EXCLUDED_VALIDATORS = frozenset({"usdShadeValidators:ShaderSdrCompliance"})
-
-_PREFIX = tokens.PLUGIN_NAME + ":"
 #: Constraint primvars → the interpolations the mesh stage accepts for them (SPEC §2.1).
-_PRIMVAR_DOMAINS = {
+PRIMVAR_DOMAINS = {
     tokens.VERTEX_CONSTRAINT: ("vertex", "varying", "constant"),
     tokens.FACE_CONSTRAINT: ("uniform", "constant"),
     tokens.EDGE_CONSTRAINT: ("faceVarying", "constant"),
@@ -52,171 +34,13 @@ _PRIMVAR_DOMAINS = {
 _NON_NEGATIVE = (tokens.EDGE_WEIGHT_PRIMVAR, tokens.DENSITY_PRIMVAR)
 
 
-@dataclass(frozen=True)
-class Problem:
-    """One problem found in a file.
-
-    Attributes
-    ----------
-    severity : ``"error"`` or ``"warning"``.
-    prim : path of the prim it is about (``/`` for the stage itself).
-    validator : name of the validator that found it (``usdHairField:ConstraintPrimvars``,
-        ``usdGeomValidators:StageMetadataChecker``, ...).
-    message : the problem, one line.
-    """
-
-    severity: str
-    prim: str
-    validator: str
-    message: str
-
-    @property
-    def is_error(self) -> bool:
-        return self.severity == ERROR
-
-    def __str__(self) -> str:
-        return f"{self.severity}: {self.prim}: {self.message} [{self.validator}]"
-
-
-# Running the validators -----------------------------------------------------------------------------
-
-def validate(stage_or_path, *, include_usd: bool = True) -> list[Problem]:
-    """Every problem of a stage or file: ours (keyword ``hairfield``) and, optionally, USD's own.
-
-    Parameters
-    ----------
-    stage_or_path : a ``Usd.Stage`` or the path of any USD file (never modified).
-    include_usd : also run USD's core validators (stage metadata, composition, geom subsets,
-        encapsulation, shading, skinning, ...) except those in :data:`USD_EXCLUDED_KEYWORDS` and
-        :data:`USD_EXCLUDED_VALIDATORS`.
-
-    Returns
-    -------
-    The problems, de-duplicated and sorted by prim path (errors before warnings on one prim).
-
-    Raises
-    ------
-    InputError
-        The file does not exist or USD cannot open it.
-    """
-    stage = stage_or_path if isinstance(stage_or_path, Usd.Stage) else _open(stage_or_path)
-    register_validators()
-    registry = UsdValidation.ValidationRegistry()
-    metadata = list(registry.GetValidatorMetadataForKeyword(tokens.VALIDATOR_KEYWORD))
-    if include_usd:
-        metadata += [m for m in registry.GetAllValidatorMetadata()
-                     if not m.isSuite and not str(m.name).startswith(_PREFIX)
-                     and m.name not in USD_EXCLUDED_VALIDATORS
-                     and not USD_EXCLUDED_KEYWORDS.intersection(m.GetKeywords())]
-    validators = registry.GetOrLoadValidatorsByName([m.name for m in metadata])
-    errors = UsdValidation.ValidationContext(validators).Validate(stage)
-    return sorted({_problem(error) for error in errors},
-                  key=lambda p: (p.prim, p.severity != ERROR, p.validator, p.message))
-
-
-def _open(path) -> Usd.Stage:
-    path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise InputError("no such file", file=path)
-    try:
-        stage = Usd.Stage.Open(path)
-    except Tf.ErrorException as exc:
-        raise InputError(f"USD cannot open it: {_first_line(exc)}", file=path) from None
-    if stage is None:
-        raise InputError("USD cannot open it", file=path)
-    return stage
-
-
-def _first_line(exc: Exception) -> str:
-    lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
-    return lines[-1] if lines else type(exc).__name__
-
-
-def _problem(error: UsdValidation.ValidationError) -> Problem:
-    severity = ERROR if error.GetType() == UsdValidation.ValidationErrorType.Error else WARNING
-    return Problem(severity, _site_prim(error), str(error.GetValidator().GetMetadata().name),
-                   " ".join(error.GetMessage().split()))
-
-
-def _site_prim(error: UsdValidation.ValidationError) -> str:
-    for site in error.GetSites():
-        if site.IsPrim():
-            return str(site.GetPrim().GetPath())
-        if site.IsProperty():
-            return str(site.GetProperty().GetPrimPath())
-    return "/"
-
-
-# Registration ---------------------------------------------------------------------------------------
-
-#: name → (doc, applies to HairFieldAPI prims only, task); filled by ``@_validator`` below.
-_VALIDATORS: dict[str, tuple[str, bool, Callable]] = {}
-
-
-def _validator(check: str, *, groomed_only: bool = True):
-    """Register ``fn(prim) -> [(severity, message[, prim_path])]`` as ``usdHairField:<check>``.
-
-    The doc string of ``fn`` becomes the validator's doc; a problem names ``prim_path`` where given
-    (a region's GeomSubset), else the prim validated. ``groomed_only`` validators run on Mesh prims
-    with HairFieldAPI only. A HairFieldError a reader raises is reported as one error instead of
-    escaping into USD's validation loop.
-    """
-    def decorate(fn):
-        name = _PREFIX + check
-
-        def task(prim: Usd.Prim, time_range=None):
-            if prim.IsPseudoRoot() or (groomed_only and not _is_groomed(prim)):
-                return []
-            try:
-                found = fn(prim)
-            except HairFieldError as exc:
-                found = [(ERROR, exc.problem)]
-            return [_usd_error(prim, check, *problem) for problem in found]
-
-        _VALIDATORS[name] = (" ".join(fn.__doc__.split()), groomed_only, task)
-        return fn
-    return decorate
-
-
-def validator_names() -> tuple[str, ...]:
-    """Names of the package's validators, as the registry knows them."""
-    return tuple(_VALIDATORS)
-
-
-def register_validators() -> None:
-    """Register the package's validators with USD's ``UsdValidation`` registry (keyword ``hairfield``).
-
-    Safe to call any number of times: a validator already registered is left alone.
-    """
-    registry = UsdValidation.ValidationRegistry()
-    for name, (doc, groomed_only, task) in _VALIDATORS.items():
-        if registry.HasValidator(name):
-            continue
-        schema_types = [tokens.HAIR_FIELD_API_TYPE] if groomed_only else []
-        registry.RegisterPrimValidator(
-            UsdValidation.ValidatorMetadata(name=name, doc=doc, keywords=[tokens.VALIDATOR_KEYWORD],
-                                            schemaTypes=schema_types, isTimeDependent=False),
-            task)
-
-
-def _usd_error(prim: Usd.Prim, check: str, severity: str, message: str,
-               path: Sdf.Path | None = None) -> UsdValidation.ValidationError:
-    types = UsdValidation.ValidationErrorType
-    kind = types.Error if severity == ERROR else types.Warn
-    site = UsdValidation.ValidationErrorSite(prim.GetStage(), path or prim.GetPath())
-    return UsdValidation.ValidationError(Tf.MakeValidIdentifier(check), kind, [site], message)
-
-
-def _is_groomed(prim: Usd.Prim) -> bool:
+def is_groomed(prim: Usd.Prim) -> bool:
+    """A Mesh with HairFieldAPI: the prims the pipeline grooms."""
     return prim.IsA(UsdGeom.Mesh) and prim.HasAPI(tokens.HAIR_FIELD_API)
 
 
-# Our checks: each returns [(severity, message)] for one prim ------------------------------------------
-
-@_validator("SchemaPlacement", groomed_only=False)
-def _schema_placement(prim: Usd.Prim):
-    """HairFieldAPI and HairTypeAPI apply to Mesh prims only, HairFieldRegionAPI to GeomSubsets of
-    family hairfield:regions under a Mesh with HairFieldAPI."""
+def schema_placement(prim: Usd.Prim):
+    """``usdHairField:SchemaPlacement`` (its rule: ``CHECKS['SchemaPlacement']`` in the package)."""
     found = []
     kind = f"prim of type {prim.GetTypeName()}" if prim.GetTypeName() else "typeless prim"
     applied = [Usd.SchemaRegistry.GetTypeNameAndInstance(s)[0] for s in prim.GetAppliedSchemas()]
@@ -235,15 +59,13 @@ def _schema_placement(prim: Usd.Prim):
             if family != tokens.REGION_FAMILY:
                 found.append((WARNING, f"{tokens.REGION_API} on a subset of family {family!r}: only "
                                        f"family {tokens.REGION_FAMILY!r} is read, this region is ignored"))
-            elif not _is_groomed(prim.GetParent()):
+            elif not is_groomed(prim.GetParent()):
                 found.append((WARNING, f"region of a prim without {tokens.HAIR_FIELD_API}: it is ignored"))
     return found
 
 
-@_validator("MeshTopology")
-def _mesh_topology(prim: Usd.Prim):
-    """The groomed mesh has finite points and a usable topology (face counts and indices consistent,
-    at least one face, no non-manifold edge)."""
+def mesh_topology(prim: Usd.Prim):
+    """``usdHairField:MeshTopology`` (its rule: ``CHECKS['MeshTopology']`` in the package)."""
     _, points, counts, indices = _mesh_arrays(prim)
     if len(points) == 0 or len(counts) == 0:
         return [(ERROR, "the mesh is empty (no points or no faces)")]
@@ -252,16 +74,14 @@ def _mesh_topology(prim: Usd.Prim):
     return []
 
 
-@_validator("ConstraintPrimvars")
-def _constraint_primvars(prim: Usd.Prim):
-    """Constraint and density primvars have an allowed interpolation, as many values as it needs on
-    this mesh (indexed primvars flattened), finite values, and no negative densities or weights."""
+def constraint_primvars(prim: Usd.Prim):
+    """``usdHairField:ConstraintPrimvars`` (its rule: ``CHECKS['ConstraintPrimvars']`` in the package)."""
     time, points, counts, indices = _mesh_arrays(prim, check_points=False)
     needs = {"constant": 1, "uniform": len(counts), "vertex": len(points), "varying": len(points),
              "faceVarying": len(indices)}
     primvars = UsdGeom.PrimvarsAPI(prim)
     found = []
-    for name, allowed in _PRIMVAR_DOMAINS.items():
+    for name, allowed in PRIMVAR_DOMAINS.items():
         primvar = primvars.GetPrimvar(name.removeprefix("primvars:"))
         if not primvar or not primvar.HasAuthoredValue():
             continue
@@ -287,10 +107,8 @@ def _constraint_primvars(prim: Usd.Prim):
     return found
 
 
-@_validator("FieldSettings")
-def _field_settings(prim: Usd.Prim):
-    """The HairFieldAPI settings are in range (count >= 0, liftAngle in (0, 90] degrees,
-    lengthScale > 0, regionBlend >= 0, edgeWeight >= 0, metersPerUnit > 0), the preset is known, and a mesh baking a direction map has primvars:st."""
+def field_settings(prim: Usd.Prim):
+    """``usdHairField:FieldSettings`` (its rule: ``CHECKS['FieldSettings']`` in the package)."""
     found = []
     try:
         params = read_params(prim)
@@ -315,11 +133,8 @@ def _field_settings(prim: Usd.Prim):
     return found
 
 
-@_validator("Regions")
-def _regions(prim: Usd.Prim):
-    """Region subsets (family hairfield:regions) are face subsets with face indices in range, a
-    density >= 0 and HairFieldRegionAPI, in a partition or nonOverlapping family (unrestricted and
-    overlapping regions are warnings)."""
+def regions(prim: Usd.Prim):
+    """``usdHairField:Regions`` (its rule: ``CHECKS['Regions']`` in the package)."""
     imageable = UsdGeom.Imageable(prim)
     subsets = UsdGeom.Subset.GetGeomSubsets(imageable, familyName=tokens.REGION_FAMILY)
     if not subsets:
@@ -362,11 +177,8 @@ def _regions(prim: Usd.Prim):
     return found
 
 
-@_validator("HairTypes")
-def _hair_types(prim: Usd.Prim):
-    """HairTypeAPI instances have fractions in 0..1, positive lengths and diameters, bends >= 0 and
-    only known fields; a new type sets lengthMean and diameterMean; the fractions of the preset with
-    its overrides sum to at most 1 (above: a warning, they are normalised)."""
+def hair_types(prim: Usd.Prim):
+    """``usdHairField:HairTypes`` (its rule: ``CHECKS['HairTypes']`` in the package)."""
     overrides = read_hair_types(prim)
     if not overrides:
         return []
@@ -395,10 +207,8 @@ def _hair_types(prim: Usd.Prim):
     return found
 
 
-@_validator("Coverage")
-def _coverage(prim: Usd.Prim):
-    """The mesh, and each of its connected components, carries at least one constraint; where none
-    does, the field falls back to the stage's down direction along the surface (a warning)."""
+def coverage(prim: Usd.Prim):
+    """``usdHairField:Coverage`` (its rule: ``CHECKS['Coverage']`` in the package)."""
     source = _mesh_input(prim)
     if source is None:
         return []
@@ -421,10 +231,8 @@ def _coverage(prim: Usd.Prim):
                       f"(first: the one with point {first_point}); they get the fallback direction")]
 
 
-@_validator("HairBudget")
-def _hair_budget(prim: Usd.Prim):
-    """The number of hairs (hairfield:count, or density × area in mm² through the stage's
-    metersPerUnit) fits the groom stage's memory budget."""
+def hair_budget(prim: Usd.Prim):
+    """``usdHairField:HairBudget`` (its rule: ``CHECKS['HairBudget']`` in the package)."""
     source = _mesh_input(prim)
     if source is None:
         return []
