@@ -13,12 +13,17 @@ growing (a coat over the memory budget, say) exit 2 with one line on stderr.
 
 import argparse
 import sys
+from pathlib import Path
 
-import usd_hairfield
+if __name__ == "__main__" and __package__ is None:  # run as a script from a checkout
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import usd_hairfield  # noqa: E402
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("asset", help="the asset to publish (any USD format; never modified)")
     parser.add_argument("-o", "--output", help="the hair layer to write (default: beside the asset)")
     parser.add_argument("--bake-maps", action="store_true", help="also bake direction maps")

@@ -135,3 +135,26 @@ def test_hair_xform_carries_the_meshs_animated_transform_and_hair_follows_deform
         roots = np.einsum("hc,hcd->hd", weights, pose[corners])
         assert np.abs(hair_points[data["starts"]] - roots).max() < 1e-4, time
     assert np.isfinite(hair_points).all()
+
+
+def test_jobs_and_chunks_do_not_change_a_single_byte(tmp_path, monkeypatch):
+    import usd_hairfield.pipeline as pipeline
+    from meshes import icosphere_arrays
+
+    points, faces = icosphere_arrays(2)
+    stage = new_stage(tmp_path / "two.usda")
+    for name, offset in (("A", 0.0), ("B", 3.0)):
+        prim = define_mesh(stage, f"/Two/{name}", points + [offset, 0, 0], np.full(len(faces), 3),
+                           faces.ravel())
+        authoring.apply_hair_field(prim, count=3500, seed=7)
+        authoring.set_vertex_constraints(prim, {0: -1.0, 5: 1.0})
+    stage.GetRootLayer().Save()
+    monkeypatch.setattr(pipeline, "CHUNK_HAIRS", 1000)
+    one = usd_hairfield.process(tmp_path / "two.usda", tmp_path / "one" / "two.hair.usdc", jobs=1)
+    two = usd_hairfield.process(tmp_path / "two.usda", tmp_path / "two" / "two.hair.usdc", jobs=2)
+    assert one.hair_layer.read_bytes() == two.hair_layer.read_bytes()
+    layer = Sdf.Layer.FindOrOpen(str(one.hair_layer))
+    assert [c.name for c in layer.GetPrimAtPath("/Two/A_hair").nameChildren] == [
+        "curves_0000", "curves_0001", "curves_0002", "curves_0003", "field"]
+    again = usd_hairfield.process(tmp_path / "two.usda", tmp_path / "one" / "two.hair.usdc", jobs=1)
+    assert again.hair_layer.read_bytes() == two.hair_layer.read_bytes()

@@ -293,6 +293,24 @@ def test_registering_twice_is_safe():
     assert len(names) == 8
 
 
+def test_usd_validation_context_runs_ours_by_keyword():
+    stage, mesh = good_asset()
+    _wrong_size(stage, mesh)
+    errors = UsdValidation.ValidationContext(keywords=[tokens.VALIDATOR_KEYWORD]).Validate(stage)
+    assert [(e.GetIdentifier(), e.GetType()) for e in errors] == [
+        ("usdHairField:ConstraintPrimvars.ConstraintPrimvars", UsdValidation.ValidationErrorType.Error)]
+
+
+def test_groomed_mesh_inside_an_instance_is_an_error():
+    stage, _ = good_asset()
+    instance = stage.DefinePrim("/Shot/Mouse", "Xform")
+    instance.GetReferences().AddInternalReference("/Asset")
+    instance.SetInstanceable(True)
+    found = [p for p in validate(stage, include_usd=False) if p.is_error]
+    assert [(p.validator, p.prim) for p in found] == [("usdHairField:SchemaPlacement", "/Shot/Mouse/Body")]
+    assert "inside an instance" in found[0].message
+
+
 def test_usd_validators_run_too():
     stage, _ = good_asset()
     layer = stage.GetRootLayer()
@@ -322,3 +340,40 @@ def test_files_are_validated_and_unreadable_ones_raise_input_error(tmp_path):
     (tmp_path / "garbage.usda").write_text("#usda 1.0\n(\n this is not usd\n")
     with pytest.raises(InputError, match="garbage.usda: USD cannot open it"):
         validate(tmp_path / "garbage.usda")
+
+
+# The example publish hook ------------------------------------------------------------------------------
+
+HOOK = Path(__file__).resolve().parent.parent / "examples" / "publish_hook.py"
+
+
+def _hook(path):
+    return subprocess.run([sys.executable, str(HOOK), str(path)], capture_output=True, text=True,
+                          cwd=path.parent)
+
+
+def test_publish_hook_refuses_errors_and_processes_a_clean_asset(tmp_path):
+    stage, mesh = good_asset()
+    good = tmp_path / "good.usda"
+    stage.GetRootLayer().Export(str(good))
+    _wrong_size(stage, mesh)
+    bad = tmp_path / "bad.usda"
+    stage.GetRootLayer().Export(str(bad))
+
+    refused = _hook(bad)
+    assert refused.returncode == 1, refused.stderr
+    assert refused.stdout.splitlines() == [
+        "error: /Asset/Body: primvars:hairfield:vertexConstraint has 10 values but vertex interpolation "
+        "needs 12 [usdHairField:ConstraintPrimvars]",
+        f"publish refused: 1 error(s) in {bad}"]
+    assert not (tmp_path / "bad.hair.usdc").exists()
+
+    published = _hook(good)
+    assert published.returncode == 0, published.stderr
+    written = [tmp_path / "good.hair.usdc", tmp_path / "good.groomed.usda"]
+    assert [f"wrote {path}" for path in written] == published.stdout.splitlines()[-2:]
+    # SPEC §5: what the pipeline writes passes USD's validators and ours.
+    assert [validate(path) for path in written] == [[], []]
+
+    missing = _hook(tmp_path / "missing.usda")
+    assert missing.returncode == 2 and "missing.usda: no such file" in missing.stderr

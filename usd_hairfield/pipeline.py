@@ -64,16 +64,12 @@ class ProcessResult:
         return sum(m.hairs for m in self.meshes)
 
 
-def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None = None, *,
-            bake_maps: bool = False, map_format: str = "exr", method: str = "field",
-            max_hairs: int | None = None, rest_frame: float | None = None,
-            wind_direction=None, jobs: int = 1, progress: bool = False) -> ProcessResult:
-    """Grow hair on every mesh with HairFieldAPI in ``input_path``; write the hair and groomed layers.
+@dataclass(frozen=True)
+class ProcessOptions:
+    """How to process a file (the ``usdhair process`` flags).
 
-    Parameters
+    Attributes
     ----------
-    input_path : the shot or asset (any USD format). Never modified.
-    hair_layer : the hair layer to write (default ``<stem>.hair.usdc`` beside the input).
     bake_maps : bake direction maps for every mesh with ``primvars:st`` (else only where
         ``hairfield:bakeDirectionMap`` is on).
     map_format : ``exr``, ``png`` or ``tif``.
@@ -81,38 +77,56 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
     max_hairs : refuse coats above this many hairs per mesh.
     rest_frame : time code of the rest pose for deforming meshes.
     wind_direction : world-space direction of the ``wind`` method (default: down, −upAxis).
-    jobs : worker processes; the output is the same for any value.
+    jobs : worker processes for the fields and the hair chunks; the output is the same for any value.
     progress : show a progress display on a terminal.
+    """
+
+    bake_maps: bool = False
+    map_format: str = "exr"
+    method: str = "field"
+    max_hairs: int | None = None
+    rest_frame: float | None = None
+    wind_direction: tuple | None = None
+    jobs: int = 1
+    progress: bool = False
+
+
+def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None = None,
+            **options) -> ProcessResult:
+    """Grow hair on every mesh with HairFieldAPI in ``input_path``; write the hair and groomed layers.
+
+    Parameters
+    ----------
+    input_path : the shot or asset (any USD format). Never modified.
+    hair_layer : the hair layer to write (default ``<stem>.hair.usdc`` beside the input).
+    **options : the fields of :class:`ProcessOptions`.
 
     Raises
     ------
     HairFieldError
         With file, prim and problem; nothing is written then.
     """
-    if method not in ("field", "wind"):
-        raise InputError(f"unknown method {method!r} (use 'field' or 'wind')")
+    opts = ProcessOptions(**options)
+    if opts.method not in ("field", "wind"):
+        raise InputError(f"unknown method {opts.method!r} (use 'field' or 'wind')")
+    if opts.jobs < 1:
+        raise InputError(f"jobs must be at least 1 (got {opts.jobs})")
     input_path = Path(input_path)
     hair_path, groomed_path = layers.output_paths(input_path, hair_layer)
     input_layer = layers.open_input(input_path)
     stage, hair = layers.authoring_stage(input_layer)
-    results, written_maps = [], []
+    written_maps: list[Path] = []
     try:
-        prims = find_groomed_meshes(stage)
-        if not prims:
-            log.warning("%s: no Mesh with %s; the hair layer will be empty", input_path,
-                        tokens.HAIR_FIELD_API)
-        with Progress(len(prims), "usdhair: grooming", enabled=progress) as bar:
-            for prim in prims:
-                if prim.IsInstanceProxy():
-                    _skip_instance(prim)
-                    bar.advance()
-                    continue
-                results.append(_groom_mesh(stage, prim, method=method, max_hairs=max_hairs,
-                                           rest_frame=rest_frame, bake_maps=bake_maps,
-                                           map_format=map_format, hair_path=hair_path,
-                                           wind_direction=wind_direction,
-                                           written_maps=written_maps))
-                bar.advance()
+        jobs = [_read_job(prim, opts) for prim in _groomable(stage, input_path)]
+        computed = parallel_map(_compute, jobs, opts.jobs)
+        results = []
+        with Progress(sum(job.request_hairs for job in jobs) or 1, "usdhair: grooming",
+                      enabled=opts.progress) as bar:
+            for job, (tangent_field, plan, warnings) in zip(jobs, computed):
+                for message in warnings:
+                    log.warning(message)
+                results.append(_write_mesh(stage, job, tangent_field, plan, list(warnings), opts,
+                                           hair_path, written_maps, bar))
         layers.save_layers(hair, input_path, hair_path, groomed_path)
     except BaseException as exc:
         for written in written_maps:  # an error leaves no new file behind
@@ -121,6 +135,96 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
             raise exc.located(file=str(input_path))
         raise
     return ProcessResult(input_path, hair_path, groomed_path, tuple(results))
+
+
+@dataclass(frozen=True, eq=False)
+class _MeshJob:
+    """One mesh read from the stage: everything its field and coat are computed from (picklable)."""
+
+    prim_path: str
+    source: MeshInput
+    down: np.ndarray
+    request: CoatRequest
+
+    @property
+    def request_hairs(self) -> int:
+        return max(int(self.request.count), 0)
+
+
+def _groomable(stage: Usd.Stage, input_path: Path) -> list[Usd.Prim]:
+    prims = find_groomed_meshes(stage)
+    if not prims:
+        log.warning("%s: no Mesh with %s; the hair layer will be empty", input_path,
+                    tokens.HAIR_FIELD_API)
+    groomable = []
+    for prim in prims:
+        if prim.IsInstanceProxy():
+            _skip_instance(prim)
+        else:
+            groomable.append(prim)
+    return groomable
+
+
+def _read_job(prim: Usd.Prim, opts: ProcessOptions) -> _MeshJob:
+    source = read_mesh_input(prim, rest_time=opts.rest_frame)
+    time = Usd.TimeCode.Default() if source.rest_time is None else Usd.TimeCode(source.rest_time)
+    down = to_mesh_local(prim, world_down(source.up_axis), time)
+    wind = down if opts.wind_direction is None else to_mesh_local(prim, opts.wind_direction, time)
+    request = coat_request(source, method=opts.method, max_hairs=opts.max_hairs, wind_direction=wind)
+    return _MeshJob(str(prim.GetPath()), source, down, request)
+
+
+def _compute(job: _MeshJob):
+    """The field and the coat's plan of one mesh: pure arrays, so it can run in a worker process.
+
+    Returns ``(field or None, plan, warnings)``.
+    """
+    warnings: list[str] = []
+    try:
+        tangent_field = _solve(job.source, job.down, warnings) if job.request.method == "field" else None
+        plan = plan_coat(job.source.mesh, tangent_field, job.request)
+    except HairFieldError as exc:
+        raise exc.located(prim=job.prim_path)
+    return tangent_field, plan, tuple(warnings)
+
+
+def parallel_map(function, items: list, jobs: int) -> list:
+    """``[function(item) for item in items]``, in up to ``jobs`` forked worker processes.
+
+    Results come back in order, so the output never depends on ``jobs``. Workers are forked so
+    that they inherit the parent's arrays instead of receiving pickled copies.
+    """
+    if jobs <= 1 or len(items) <= 1:
+        return [function(item) for item in items]
+    import multiprocessing
+
+    with multiprocessing.get_context("fork").Pool(min(jobs, len(items))) as pool:
+        return pool.map(function, items, chunksize=1)
+
+
+_SHARED_CHUNK_INPUT: tuple | None = None
+
+
+def _grow_shared_chunk(bounds: tuple[int, int]):
+    mesh, tangent_field, plan = _SHARED_CHUNK_INPUT
+    return grow_chunk(mesh, tangent_field, plan, *bounds)
+
+
+def grow_chunks(mesh, tangent_field, plan, ranges: list[tuple[int, int]], jobs: int):
+    """Yield the coat chunk of every ``(start, stop)`` range, in order, grown in ``jobs`` processes."""
+    global _SHARED_CHUNK_INPUT
+    if jobs <= 1 or len(ranges) <= 1:
+        for start, stop in ranges:
+            yield grow_chunk(mesh, tangent_field, plan, start, stop)
+        return
+    import multiprocessing
+
+    _SHARED_CHUNK_INPUT = (mesh, tangent_field, plan)  # inherited by the forked workers
+    try:
+        with multiprocessing.get_context("fork").Pool(min(jobs, len(ranges))) as pool:
+            yield from pool.imap(_grow_shared_chunk, ranges)
+    finally:
+        _SHARED_CHUNK_INPUT = None
 
 
 def _skip_instance(prim: Usd.Prim) -> None:
@@ -149,45 +253,35 @@ def coat_request(source: MeshInput, *, method: str, max_hairs: int | None,
         wind_direction=tuple(float(x) for x in wind_direction), max_hairs=max_hairs)
 
 
-def _groom_mesh(stage: Usd.Stage, prim: Usd.Prim, *, method, max_hairs, rest_frame, bake_maps,
-                map_format, hair_path: Path, wind_direction, written_maps: list) -> MeshResult:
-    path = str(prim.GetPath())
-    source = read_mesh_input(prim, rest_time=rest_frame)
-    time = Usd.TimeCode.Default() if source.rest_time is None else Usd.TimeCode(source.rest_time)
-    down = to_mesh_local(prim, world_down(source.up_axis), time)
-    wind = down if wind_direction is None else to_mesh_local(prim, wind_direction, time)
-    warnings = []
-    request = coat_request(source, method=method, max_hairs=max_hairs, wind_direction=wind)
-    try:
-        tangent_field = None
-        if method == "field":
-            tangent_field = _solve(source, down, warnings)
-        plan = plan_coat(source.mesh, tangent_field, request)
-    except HairFieldError as exc:
-        raise exc.located(prim=path)
-
+def _write_mesh(stage: Usd.Stage, job: _MeshJob, tangent_field, plan, warnings: list,
+                opts: ProcessOptions, hair_path: Path, written_maps: list, bar: Progress) -> MeshResult:
+    """Author one mesh's hair Xform, curves (chunk by chunk), guides, output relationship and map."""
+    prim = stage.GetPrimAtPath(job.prim_path)
+    source = job.source
     xform_path = layers.hair_xform_path(prim.GetPath(), tokens.HAIR_SUFFIX)
     poses = _poses(prim, source)
     hairs_per_type: dict = {}
     hair_xform = UsdGeom.Xform.Define(stage, xform_path)
     layers.copy_local_transform(UsdGeom.Xformable(prim), hair_xform)
-    for name, start, stop in chunk_ranges(plan.n_hairs):
-        coat = grow_chunk(source.mesh, tangent_field, plan, start, stop)
+    ranges = chunk_ranges(plan.n_hairs)
+    chunks = grow_chunks(source.mesh, tangent_field, plan, [(a, b) for _, a, b in ranges], opts.jobs)
+    for (name, start, stop), coat in zip(ranges, chunks):
         curves = curve_io.define_curves(stage, str(xform_path.AppendChild(name)), coat, source.mesh,
                                         st=source.st, animated=bool(poses))
         _pose_curves(curves, coat, source.mesh, poses)
         for type_name, n in zip(coat.type_names, np.bincount(coat.type_id,
                                                              minlength=len(coat.type_names))):
             hairs_per_type[type_name] = hairs_per_type.get(type_name, 0) + int(n)
+        bar.advance(stop - start)
     if tangent_field is not None:
         _define_guides(stage, str(xform_path.AppendChild(tokens.GUIDES)), source, tangent_field)
     prim.CreateRelationship(tokens.OUTPUT, custom=False).SetTargets([xform_path])
     direction_map = None
-    if bake_maps or source.params.bake_direction_map:
-        direction_map = _bake_map(prim, source, tangent_field, map_format, hair_path, warnings,
+    if opts.bake_maps or source.params.bake_direction_map:
+        direction_map = _bake_map(prim, source, tangent_field, opts.map_format, hair_path, warnings,
                                   written_maps)
-    return MeshResult(path, str(xform_path), int(plan.n_hairs), hairs_per_type, tuple(warnings),
-                      direction_map)
+    return MeshResult(job.prim_path, str(xform_path), int(plan.n_hairs), hairs_per_type,
+                      tuple(warnings), direction_map)
 
 
 def _bake_map(prim, source: MeshInput, tangent_field, map_format, hair_path: Path, warnings,
@@ -216,8 +310,9 @@ def _bake_map(prim, source: MeshInput, tangent_field, map_format, hair_path: Pat
     return str(written)
 
 
-def chunk_ranges(count: int, chunk: int = CHUNK_HAIRS):
+def chunk_ranges(count: int, chunk: int | None = None):
     """``(prim name, start, stop)`` of every curves prim: ``curves``, or ``curves_0000``, … when large."""
+    chunk = CHUNK_HAIRS if chunk is None else chunk
     if count <= chunk:
         return [(tokens.CURVES, 0, count)]
     starts = range(0, count, chunk)
@@ -266,7 +361,6 @@ def _solve(source: MeshInput, down: np.ndarray, warnings: list) -> TangentField:
             message = (f"{source.prim_path}: {len(unconstrained)} of {mesh.n_components} connected "
                        f"pieces have no constraints (pieces {_pieces(mesh, unconstrained)}); their hair is "
                        f"combed downwards (-{source.up_axis}, projected onto the skin)")
-        log.warning(message)
         warnings.append(message)
     return tangent_field
 

@@ -21,7 +21,7 @@ from ..mesh.topology import TriMesh
 from ..schema import tokens
 from .presets import preset_density
 from .request import CoatRequest
-from .sampling import allocate, uniform_barycentric
+from .sampling import spread, uniform_barycentric
 
 #: Probes per kernel radius along a line: ~28 probes inside every kernel disk.
 _PROBES_PER_RADIUS = 3.0
@@ -163,15 +163,16 @@ def density_field(mesh: TriMesh, request: CoatRequest, rng: np.random.Generator 
     # holds a few dozen of them.
     area = area_mm2 / request.mm_per_unit ** 2
     n_probes = int(min(_MAX_PROBES, np.ceil(area.sum() * (_PROBES_PER_RADIUS / radius) ** 2)))
-    ptri = np.repeat(np.arange(len(area)), allocate(n_probes, area))
+    ptri = np.repeat(np.arange(len(area)), spread(n_probes, area, rng))
     pbary = uniform_barycentric(rng, len(ptri))
     ppos = np.einsum("ij,ijk->ik", pbary, mesh.points[mesh.triangles[ptri]])
     pdensity = np.einsum("ij,ij->i", corner[ptri], pbary)
     parea = np.full(len(ptri), area.sum() / len(ptri))
     tree = cKDTree(ppos)
 
-    # Where the hard density is not the same over the whole kernel disk, blending changes it; the
-    # largest hard density in the disks of a triangle's probes bounds its blended density.
+    # Probes whose kernel disk sees more than one hard density lie within about a radius of a
+    # border; a triangle within a few probe spacings of one of them may change by blending, and the
+    # largest density those probes see bounds its blended density.
     k = min(_KERNEL_NEIGHBOURS, len(ptri))
     dist, idx = tree.query(ppos, k=k, distance_upper_bound=radius)
     dist, idx = dist.reshape(len(ptri), k), idx.reshape(len(ptri), k)
@@ -179,9 +180,17 @@ def density_field(mesh: TriMesh, request: CoatRequest, rng: np.random.Generator 
     neighbour = pdensity[np.where(found, idx, 0)]
     hi = np.where(found, neighbour, -np.inf).max(axis=1)
     lo = np.where(found, neighbour, np.inf).min(axis=1)
-    varies = (hi - lo) > 1e-9 * np.maximum(hi, 1e-300)
+    varies = np.flatnonzero((hi - lo) > 1e-9 * np.maximum(hi, 1e-300))
     blended = np.zeros(len(area), dtype=bool)
-    blended[ptri[varies]] = True
-    np.maximum.at(upper, ptri, hi)
+    if len(varies):
+        corners = mesh.points[mesh.triangles]
+        centre = corners.mean(axis=1)
+        reach = np.linalg.norm(corners - centre[:, None], axis=2).max(axis=1)
+        spacing = radius / _PROBES_PER_RADIUS
+        near = min(8, len(varies))
+        gap, which = cKDTree(ppos[varies]).query(centre, k=near)
+        gap, which = gap.reshape(-1, near), which.reshape(-1, near)
+        blended = (gap[:, 0] < reach + 3.0 * spacing) & (area > 0)
+        upper = np.where(blended, np.maximum(upper, hi[varies][which].max(axis=1)), upper)
     return DensityField(mesh, corner, area_mm2, tri_region, upper, request.mm_per_unit, radius, blended,
                         tree, pdensity, parea)

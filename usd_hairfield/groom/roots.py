@@ -16,7 +16,7 @@ from scipy.spatial import cKDTree
 
 from ..errors import ConstraintError
 from .density import DensityField
-from .sampling import allocate, uniform_barycentric
+from .sampling import spread, uniform_barycentric
 
 #: White-noise candidates drawn per root. Measured on a plane (coefficient of variation of the
 #: nearest-neighbour distance; white noise gives 0.52): 2 → 0.18, 3 → 0.15 at 2× the cost.
@@ -121,7 +121,7 @@ def _draw(density: DensityField, n: int, rng: np.random.Generator) -> tuple[np.n
     while have < n:
         # Thinning keeps about expected / Σ proposal of them: draw a little more than that.
         draw = int(np.ceil((n - have) * proposal.sum() / density.expected_hairs * 1.05)) + 16
-        tri = np.repeat(np.arange(len(proposal)), allocate(draw, proposal))
+        tri = np.repeat(np.arange(len(proposal)), spread(draw, proposal, rng))
         bary = uniform_barycentric(rng, len(tri))
         pos = np.einsum("ij,ijk->ik", bary, mesh.points[mesh.triangles[tri]])
         accept = rng.random(len(tri)) * density.upper[tri] < density.at(tri, bary, pos)

@@ -125,7 +125,9 @@ def validate(stage_or_path, *, include_usd: bool = True) -> list[Problem]:
                      and m.name not in USD_EXCLUDED_VALIDATORS
                      and not USD_EXCLUDED_KEYWORDS.intersection(m.GetKeywords())]
     validators = registry.GetOrLoadValidatorsByName([m.name for m in metadata])
-    errors = UsdValidation.ValidationContext(validators).Validate(stage)
+    # Instance proxies too: the pipeline finds groomed meshes inside instances (and refuses them).
+    errors = UsdValidation.ValidationContext(validators).Validate(
+        stage, Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate))
     return sorted({_problem(error) for error in errors},
                   key=lambda p: (p.prim, p.severity != ERROR, p.validator, p.message))
 
@@ -198,7 +200,8 @@ def _task(check: str, groomed_only: bool):
     def task(prim: Usd.Prim, time_range=None):
         from . import checks
 
-        if prim.IsPseudoRoot() or (groomed_only and not checks.is_groomed(prim)):
+        # The pipeline refuses groomed meshes in instances (SchemaPlacement says so): nothing more to check.
+        if prim.IsPseudoRoot() or (groomed_only and (not checks.is_groomed(prim) or prim.IsInstanceProxy())):
             return []
         try:
             found = getattr(checks, function)(prim)

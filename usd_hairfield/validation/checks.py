@@ -48,6 +48,9 @@ def schema_placement(prim: Usd.Prim):
     for api in (tokens.HAIR_FIELD_API, tokens.HAIR_TYPE_API):
         if api in applied and not is_mesh:
             found.append((ERROR, f"{api} may only apply to a Mesh, not to a {kind}"))
+    if prim.IsInstanceProxy() and is_groomed(prim):
+        found.append((ERROR, "the groomed mesh is inside an instance, where no hair can be authored; "
+                             "groom the prototype's asset or make the instance non-instanceable"))
     if tokens.HAIR_TYPE_API in applied and is_mesh and tokens.HAIR_FIELD_API not in applied:
         found.append((WARNING, f"{tokens.HAIR_TYPE_API} without {tokens.HAIR_FIELD_API}: "
                                f"the mesh is not groomed, its hair types are ignored"))
@@ -94,7 +97,7 @@ def constraint_primvars(prim: Usd.Prim):
             found.append((ERROR, f"{name} cannot be flattened (its indices refer to missing values)"))
             continue
         values = np.asarray(raw, dtype=np.float64).ravel()
-        if len(values) != needs[interpolation]:
+        if len(values) != needs.get(interpolation, len(values)):
             found.append((ERROR, f"{name} has {len(values)} values but {interpolation} interpolation "
                                  f"needs {needs[interpolation]}"))
         bad = ~np.isfinite(values)
