@@ -90,7 +90,7 @@ def test_apply_hair_field_refuses_a_non_mesh(stage):
     (dict(preset="poodle"), "one of mouse, grass"),
     (dict(count=-1), "count"),
     (dict(count=2.5), "count"),
-    (dict(lift_angle=120.0), "0..90 degrees"),
+    (dict(lift_angle=120.0), "(0, 90] degrees"),
     (dict(bake_direction_map="yes"), "True or False"),
     (dict(length_scale=0.0), "> 0"),
 ])

@@ -24,6 +24,10 @@ except HairFieldError as _exc:  # e.g. imported inside a DCC after USD built its
 
     logging.getLogger(__name__).warning("%s", _exc)
 
+from .validation import register_validators  # noqa: E402  (cheap: checks load on first use)
+
+register_validators()
+
 _LAZY = {"process": ("pipeline", "process"), "ProcessResult": ("pipeline", "ProcessResult"),
          "validate": ("validation", "validate"), "inspect_file": ("inspect", "inspect_file")}
 

@@ -140,20 +140,21 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
     travelled = np.cumsum(seg_length, axis=1)
     elevation = lift + bend[:, None] * (piece % 2) - droop[:, None] * ((travelled - seg_length)
                                                                        / length[:, None])
-    step = seg_length[..., None] * (np.cos(elevation)[..., None] * direction[:, None, :]
-                                    + np.sin(elevation)[..., None] * normal[:, None, :])
-    walked = root[:, None, :] + np.cumsum(step, axis=1)
+    # Coordinates in the hair's plane: along the field direction and along the normal.
+    ahead = np.cumsum(seg_length * np.cos(elevation), axis=1)[valid]
+    up = np.cumsum(seg_length * np.sin(elevation), axis=1)[valid]
 
     counts = segments + 1
     first_point = np.cumsum(counts) - counts
-    points = np.empty((int(counts.sum()), 3), dtype=np.float64)
-    along = np.zeros(len(points))
-    points[first_point] = root
-    tips = np.ones(len(points), dtype=bool)
+    tips = np.ones(int(counts.sum()), dtype=bool)
     tips[first_point] = False
-    points[tips] = walked[valid]
-    along[tips] = (travelled / length[:, None])[valid]
     owner = np.repeat(np.arange(h), counts)
+    planar = np.zeros((len(tips), 3))
+    planar[tips, 0] = ahead
+    planar[tips, 1] = up
+    planar[tips, 2] = (travelled / length[:, None])[valid]
+    points = (root[owner] + planar[:, :1] * direction[owner]) + planar[:, 1:2] * normal[owner]
+    along = planar[:, 2]
     floor = np.minimum(diameter, table.min_width)[owner]
     widths = np.maximum(diameter[owner] * (1.0 - table.tip_taper[type_id][owner] * along ** 2), floor)
     return points.astype(np.float32), counts.astype(np.int32), widths.astype(np.float32)

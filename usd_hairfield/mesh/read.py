@@ -150,6 +150,8 @@ def _read(prim: Usd.Prim, rest_time: float | None) -> MeshInput:
         raise ConstraintError(f"{tokens.EDGE_WEIGHT_PRIMVAR} has negative weights")
 
     density_values, density_interpolation = reader.raw(tokens.DENSITY_PRIMVAR)
+    if density_interpolation == "varying":  # on a mesh, varying data lives on the points like vertex
+        density_interpolation = "vertex"
     if density_values is not None and np.any(density_values < 0):
         raise ConstraintError(f"{tokens.DENSITY_PRIMVAR} has negative densities "
                               f"(min {density_values.min():g} hairs/mm²)")
@@ -228,8 +230,8 @@ def read_regions(prim: Usd.Prim, n_faces: int) -> tuple[RegionSubset, ...]:
             raise ConstraintError(f"region face indices outside 0..{n_faces - 1}", prim=where)
         attr = sub_prim.GetAttribute(tokens.REGION_DENSITY)
         density = attr.Get() if attr else None
-        if density is None:
-            raise ConstraintError(f"region has no {tokens.REGION_DENSITY}", prim=where)
+        if density is None:  # the schema: a region without density uses the mesh's density
+            continue
         if not np.isfinite(density) or density < 0:
             raise ConstraintError(f"negative or non-finite {tokens.REGION_DENSITY} ({density:g} hairs/mm²)",
                                   prim=where)

@@ -74,7 +74,7 @@ _FIELD_SETTINGS = {
     "count": (tokens.COUNT, _integer, lambda v: 0 <= v <= _INT32[1], "an integer in 0..2147483647"),
     "seed": (tokens.SEED, _integer, lambda v: _INT32[0] <= v <= _INT32[1], "a 32-bit integer"),
     "edge_weight": (tokens.EDGE_WEIGHT, _finite, *_NON_NEGATIVE),
-    "lift_angle": (tokens.LIFT_ANGLE, _finite, lambda v: 0 <= v <= 90, "an angle in 0..90 degrees"),
+    "lift_angle": (tokens.LIFT_ANGLE, _finite, lambda v: 0 < v <= 90, "an angle in (0, 90] degrees"),
     "length_scale": (tokens.LENGTH_SCALE, _finite, *_POSITIVE),
     "region_blend": (tokens.REGION_BLEND, _finite, *_NON_NEGATIVE),
     "bake_direction_map": (tokens.BAKE_DIRECTION_MAP, _boolean, _ANY[0], "True or False"),
@@ -177,7 +177,7 @@ def apply_hair_field(mesh_prim: Usd.Prim, *, preset: str | None = None, count: i
     count : total number of hairs, 0 = density × area.
     seed : 32-bit seed of all randomness.
     edge_weight : default weight W of edge constraints (dimensionless, >= 0).
-    lift_angle : angle between skin and the first segment of a hair, degrees in 0..90.
+    lift_angle : angle between skin and the first segment of a hair, degrees in (0, 90].
     length_scale : factor on every hair length (> 0).
     region_blend : width of density blending across region borders, scene units (>= 0).
     bake_direction_map, direction_map_resolution : bake the direction map, its size in texels.

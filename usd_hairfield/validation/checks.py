@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from pxr import Usd, UsdGeom
 
-from ..errors import HairFieldError
+from ..errors import BudgetError, HairFieldError
 from ..groom.budget import check_budget, estimate_hairs
 from ..groom.presets import PRESETS, resolve_types
 from ..groom.request import CoatRequest, check_request
@@ -185,7 +185,10 @@ def hair_types(prim: Usd.Prim):
     overrides = read_hair_types(prim)
     if not overrides:
         return []
-    preset = read_params(prim).preset if _readable_params(prim) else None
+    try:
+        preset = read_params(prim).preset
+    except HairFieldError:
+        preset = None  # FieldSettings reports why
     found = []
     for name, values in overrides.items():
         fraction = values.get("fraction")
@@ -247,7 +250,10 @@ def hair_budget(prim: Usd.Prim):
         hairs = estimate_hairs(source.mesh, request)
     except HairFieldError:
         return []
-    check_budget(hairs, request, types)
+    try:
+        check_budget(hairs, request, types)
+    except BudgetError as exc:
+        return [(ERROR, exc.problem)]
     return []
 
 
@@ -274,11 +280,3 @@ def _mesh_input(prim: Usd.Prim):
         return read_mesh_input(prim)
     except HairFieldError:
         return None
-
-
-def _readable_params(prim: Usd.Prim) -> bool:
-    try:
-        read_params(prim)
-    except HairFieldError:
-        return False
-    return True

@@ -1,0 +1,55 @@
+"""The memory guard: huge coats are refused at once, with a one-line message."""
+
+import time
+
+import numpy as np
+import pytest
+
+from meshes import grid_plane, icosphere
+from usd_hairfield.errors import BudgetError, InputError
+from usd_hairfield.groom import CoatRequest, bytes_per_hair, estimate_hairs, plan_coat, resolve_types
+from test_groom_density import FlatField
+
+
+def test_character_at_mouse_density_is_refused_in_a_second():
+    body = icosphere(6, radius=50.0)                       # 82k triangles, r = 50 cm: ~3e5 mm²·…
+    request = CoatRequest(mm_per_unit=10.0)
+    start = time.perf_counter()
+    with pytest.raises(BudgetError) as caught:
+        plan_coat(body, FlatField(), request)
+    assert time.perf_counter() - start < 1.0
+    n = estimate_hairs(body, request)
+    assert n == pytest.approx(63.2 * 4 * np.pi * 500.0 ** 2, rel=0.01)
+    message = str(caught.value)
+    assert "\n" not in message
+    assert f"{n:,} hairs" in message and "GiB" in message
+    assert "hairfield:count" in message and "primvars:hairfield:density" in message
+
+
+def test_max_hairs_and_budget_limits():
+    mesh = grid_plane(4, 4, 10.0)                         # 100 mm² → 6,320 hairs
+    with pytest.raises(BudgetError, match="over the limit of 1,000 hairs"):
+        plan_coat(mesh, FlatField(), CoatRequest(mm_per_unit=1.0, max_hairs=1000))
+    per_hair = bytes_per_hair(resolve_types("mouse"))
+    assert 250 <= per_hair <= 450
+    with pytest.raises(BudgetError, match="memory budget"):
+        plan_coat(mesh, FlatField(), CoatRequest(mm_per_unit=1.0, memory_budget=6320 * per_hair - 1))
+    plan = plan_coat(mesh, FlatField(), CoatRequest(mm_per_unit=1.0, memory_budget=6320 * per_hair))
+    assert plan.n_hairs == 6320
+    assert estimate_hairs(mesh, CoatRequest(count=12)) == 12
+
+
+@pytest.mark.parametrize("request_, message", [
+    (CoatRequest(count=-1), "hairfield:count is negative"),
+    (CoatRequest(lift_angle=0.0), "liftAngle"),
+    (CoatRequest(method="gale"), "unknown method"),
+    (CoatRequest(mm_per_unit=0.0), "metersPerUnit"),
+])
+def test_bad_requests_are_input_errors(request_, message):
+    with pytest.raises(InputError, match=message):
+        plan_coat(grid_plane(2, 2), FlatField(), request_)
+
+
+def test_field_method_needs_a_field():
+    with pytest.raises(InputError, match="needs a solved tangent field"):
+        plan_coat(grid_plane(2, 2), None, CoatRequest())
