@@ -3,6 +3,8 @@ the pipeline's reader (``mesh.read``), so what is written is what the pipeline s
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from pxr import Sdf, Usd, UsdGeom, Vt
@@ -95,7 +97,7 @@ def test_apply_hair_field_refuses_a_non_mesh(stage):
     (dict(length_scale=0.0), "> 0"),
 ])
 def test_apply_hair_field_refuses_bad_values_and_authors_nothing(grid, settings, problem):
-    with pytest.raises(InputError, match=problem) as caught:
+    with pytest.raises(InputError, match=re.escape(problem)) as caught:
         authoring.apply_hair_field(grid, seed=3, **settings)
     assert "/World/Grid" in str(caught.value)
     assert not grid.HasAPI(tokens.HAIR_FIELD_API)
