@@ -1,6 +1,7 @@
 """End to end: a USD file on disk → usdhair process → the layers of SPEC §5, read back with pxr."""
 
 import hashlib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -158,3 +159,50 @@ def test_jobs_and_chunks_do_not_change_a_single_byte(tmp_path, monkeypatch):
         "curves_0000", "curves_0001", "curves_0002", "curves_0003", "field"]
     again = usd_hairfield.process(tmp_path / "two.usda", tmp_path / "one" / "two.hair.usdc", jobs=1)
     assert again.hair_layer.read_bytes() == two.hair_layer.read_bytes()
+
+
+def uv_grid_asset(path, *, with_st=True):
+    """A 4 × 4 quad grid in z = 0 with vertex ``st`` = (x, y) / 4 and an edge constraint along +x."""
+    xs, ys = np.meshgrid(np.arange(5.0), np.arange(5.0), indexing="xy")
+    points = np.stack([xs.ravel(), ys.ravel(), np.zeros(25)], 1)
+    i, j = np.meshgrid(np.arange(4), np.arange(4), indexing="xy")
+    v0 = (j * 5 + i).ravel()
+    quads = np.stack([v0, v0 + 1, v0 + 6, v0 + 5], 1)
+    stage = new_stage(path, up_axis="Z")
+    prim = define_mesh(stage, "/Grid", points, np.full(16, 4), quads.ravel())
+    if with_st:
+        UsdGeom.PrimvarsAPI(prim).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray,
+                                                UsdGeom.Tokens.vertex).Set(points[:, :2] / 4.0)
+    authoring.apply_hair_field(prim, count=400, direction_map_resolution=64)
+    authoring.set_edge_constraints(prim, [((5, 6), 1.0), ((16, 17), 1.0)])
+    stage.GetRootLayer().Save()
+    return path
+
+
+def test_baked_direction_map_is_written_beside_the_hair_and_resolves(tmp_path):
+    import OpenImageIO as oiio
+
+    source = uv_grid_asset(tmp_path / "grid.usda")
+    result = usd_hairfield.process(source, tmp_path / "out" / "grid.hair.usdc", bake_maps=True)
+    assert (tmp_path / "out" / "textures" / "Grid_direction.exr").is_file()
+    stage = Usd.Stage.Open(str(result.groomed_layer))
+    asset = stage.GetPrimAtPath("/Grid").GetAttribute(tokens.DIRECTION_MAP).Get()
+    assert asset.path == "./textures/Grid_direction.exr"
+    assert asset.resolvedPath and Path(asset.resolvedPath).samefile(
+        tmp_path / "out" / "textures" / "Grid_direction.exr")
+    image = oiio.ImageBuf(asset.resolvedPath)
+    assert (image.spec().width, image.spec().height, image.spec().nchannels) == (64, 64, 4)
+    pixels = image.get_pixels(oiio.FLOAT)
+    # The field runs along +x on a grid whose u is x: T = +x, so R ≈ 1, G ≈ 0 over the whole map.
+    inside = pixels[..., 3] > 0.5
+    assert np.median(pixels[..., 0][inside]) > 0.99
+    data = read_curves(result.groomed_layer, "/Grid_hair/curves")
+    assert data["st"].shape == (400, 2) and data["st"].min() >= 0 and data["st"].max() <= 1
+
+
+def test_a_mesh_without_st_still_grows_hair_and_warns(tmp_path, caplog):
+    source = uv_grid_asset(tmp_path / "grid.usda", with_st=False)
+    result = usd_hairfield.process(source, bake_maps=True)
+    assert result.meshes[0].hairs == 400 and result.meshes[0].direction_map is None
+    assert "/Grid: no direction map baked because it has no primvars:st" in caplog.text
+    assert not (tmp_path / "textures").exists()
