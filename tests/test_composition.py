@@ -3,7 +3,7 @@
 import hashlib
 
 import numpy as np
-from pxr import Gf, Sdf, Usd, UsdGeom
+from pxr import Gf, Sdf, Usd, UsdGeom, Vt
 
 import usd_hairfield
 from usd_hairfield.schema import authoring, tokens
@@ -92,3 +92,41 @@ def test_instanced_meshes_are_skipped_with_a_warning(tmp_path, caplog):
     result = usd_hairfield.process(tmp_path / "crowd.usda")
     assert [m.mesh_path for m in result.meshes] == ["/Crowd/Hero/Body"]
     assert "instance" in caplog.text and "/Crowd/Char0" in caplog.text
+
+
+def test_an_asset_exported_by_another_dcc(tmp_path, caplog):
+    """Z-up, metres, quads and an n-gon, indexed faceVarying st and normals, two separate pieces."""
+    stage = new_stage(tmp_path / "export.usda", up_axis="Z", meters_per_unit=1.0)
+    # Piece one: a 3 × 2 quad strip on z = 0 whose last cell is a pentagon (an extra point on its top).
+    points = [(x * 0.1, y * 0.1, 0.0) for y in range(3) for x in range(4)] + [(0.25, 0.22, 0.0)]
+    counts = [4, 4, 4, 4, 4, 5]
+    indices = [0, 1, 5, 4, 1, 2, 6, 5, 2, 3, 7, 6, 4, 5, 9, 8, 5, 6, 10, 9, 6, 7, 11, 12, 10]
+    # Piece two: a separate quad, 1 m away.
+    points += [(1.0, 0, 0), (1.1, 0, 0), (1.1, 0.1, 0), (1.0, 0.1, 0)]
+    counts.append(4)
+    indices += [13, 14, 15, 16]
+    prim = define_mesh(stage, "/Export/geo/body", points, counts, indices)
+    primvars = UsdGeom.PrimvarsAPI(prim)
+    uv_values = np.asarray(points)[:, :2]
+    st = primvars.CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.faceVarying)
+    st.Set(uv_values.astype(np.float32))
+    st.SetIndices(Vt.IntArray(indices))
+    normals = primvars.CreatePrimvar("normals", Sdf.ValueTypeNames.Normal3fArray, UsdGeom.Tokens.faceVarying)
+    normals.Set(np.tile([0.0, 0.0, 1.0], (len(indices), 1)).astype(np.float32))
+    authoring.apply_hair_field(prim, count=800, lift_angle=30.0)
+    authoring.set_edge_constraints(prim, [((0, 1), 1.0), ((1, 2), 1.0), ((13, 14), 1.0)])
+    stage.GetRootLayer().Save()
+
+    result = usd_hairfield.process(tmp_path / "export.usda")
+    assert "WARNING" not in caplog.text and "no constraints" not in caplog.text
+    data = read_curves(result.groomed_layer, "/Export/geo/body_hair/curves")
+    assert len(data["counts"]) == 800
+    assert data["st"].min() >= -1e-6 and data["st"].max() <= 1.1 + 1e-6
+    directions = data["hairfield:rootDirection"].astype(float)
+    assert np.abs(directions[:, 2]).max() < 1e-5  # tangent to the z = 0 skin
+    assert np.median(directions[:, 0]) > 0.95  # along +x, as both pieces are combed
+    roots = data["points"][data["starts"]]
+    # st of each root = its position (the UVs were laid out as x, y)
+    assert np.allclose(data["st"], roots[:, :2], atol=1e-5)
+    widths = data["widths"] * 1e6  # metres → µm
+    assert 5 <= widths.min() and widths.max() <= 150

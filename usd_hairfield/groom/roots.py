@@ -35,6 +35,7 @@ def white_noise_roots(density: DensityField, n: int, rng: np.random.Generator
 
     Returns ``(tri (n,) int64, bary (n, 3) float64)``.
     """
+    _require_hairs(density, n)
     tri, bary = _draw(density, n, rng)
     pick = np.sort(rng.permutation(len(tri))[:n])
     return tri[pick], bary[pick]
@@ -50,6 +51,7 @@ def blue_noise_roots(density: DensityField, n: int, rng: np.random.Generator
 
     Returns ``(tri (n,) int64, bary (n, 3) float64)``, block by block.
     """
+    _require_hairs(density, n)
     mesh = density.mesh
     expected = density.area_mm2 * density.corner.mean(axis=1)
     blocks = _blocks(mesh, expected, n)
@@ -70,6 +72,11 @@ def blue_noise_roots(density: DensityField, n: int, rng: np.random.Generator
     if not parts:
         return np.zeros(0, dtype=np.int64), np.zeros((0, 3))
     return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+
+def _require_hairs(density: DensityField, n: int) -> None:
+    if n > 0 and density.expected_hairs <= 0:
+        raise ConstraintError("the hair density is zero everywhere on the mesh: no hair can grow")
 
 
 def _dart_throw(pos, radius, fixed_pos, fixed_radius, n, rng) -> np.ndarray:
@@ -178,8 +185,6 @@ def _draw(density: DensityField, n: int, rng: np.random.Generator, triangles: np
           ) -> tuple[np.ndarray, np.ndarray]:
     """At least ``n`` white-noise points with the density (on ``triangles`` only, if given):
     proposals from its upper bound, thinned to it."""
-    if density.expected_hairs <= 0:
-        raise ConstraintError("the hair density is zero everywhere on the mesh: no hair can grow")
     triangles = np.arange(len(density.upper)) if triangles is None else triangles
     proposal = density.upper[triangles] * density.area_mm2[triangles]
     expected = density.area_mm2[triangles] @ density.corner[triangles].mean(axis=1)
