@@ -17,22 +17,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from meshes import icosphere  # noqa: E402
+from test_groom_coat import AxisField  # noqa: E402  (the stand-in tangent field of the tests)
 from usd_hairfield.groom import CoatRequest, bytes_per_hair, grow_chunk, plan_coat  # noqa: E402
-from usd_hairfield.mesh.geometry import normalize_rows, vertex_normals  # noqa: E402
-
-
-class AxisField:
-    """A stand-in tangent field: the x axis projected onto the skin."""
-
-    def __init__(self, mesh):
-        self.vertex_normals = vertex_normals(mesh)
-
-    def normals(self, mesh, tri, bary):
-        return normalize_rows(np.einsum("ij,ijk->ik", bary, self.vertex_normals[mesh.triangles[tri]]))
-
-    def directions(self, mesh, tri, bary):
-        n = self.normals(mesh, tri, bary)
-        return normalize_rows(np.array([1.0, 0.0, 0.0]) - n[:, :1] * n)
 
 
 def nbytes(obj) -> int:

@@ -192,3 +192,27 @@ def test_wind_control_one_straight_type_white_noise():
     inner = np.all((roots[:, :2] > 1) & (roots[:, :2] < 9), axis=1)
     nearest = cKDTree(roots).query(roots, k=2)[0][:, 1][inner]
     assert 0.45 < nearest.std() / nearest.mean() < 0.6      # white noise: ≈ 0.52
+
+
+def test_tips_taper_to_the_types_tip_fraction(mouse):
+    *_, coat = mouse
+    first = np.cumsum(coat.curve_vertex_counts) - coat.curve_vertex_counts
+    tip = first + coat.curve_vertex_counts - 1
+    root = coat.widths[first].astype(np.float64)
+    for name, want in (("guard", 0.15), ("zigzag", 0.3)):
+        mine = coat.type_id == coat.type_names.index(name)
+        # tips are the type's fraction of the root, but not thinner than 5 µm (scene unit = 1 mm)
+        expected = np.maximum(want * root[mine], 0.005)
+        np.testing.assert_allclose(coat.widths[tip][mine], expected, rtol=1e-5, err_msg=name)
+
+
+@pytest.mark.parametrize("lift", [5.0, 45.0, 90.0])
+def test_any_lift_angle_is_exact_and_never_dives(lift):
+    mesh = grid_plane(4, 4, 2.0)
+    field = AxisField(mesh, axis=(1.0, 0.0, 0.0))
+    coat = grow_coat(mesh, field, CoatRequest(mm_per_unit=1.0, lift_angle=lift, count=300, seed=4))
+    first = np.cumsum(coat.curve_vertex_counts) - coat.curve_vertex_counts
+    seg = normalize_rows(coat.points[first + 1].astype(np.float64) - coat.points[first])
+    np.testing.assert_allclose(np.degrees(np.arcsin(np.clip(seg[:, 2], -1, 1))), lift, atol=0.05)
+    assert coat.points[:, 2].min() >= 0.0
+    assert np.isfinite(coat.points).all() and np.isfinite(coat.widths).all()

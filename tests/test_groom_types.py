@@ -39,7 +39,8 @@ def test_overrides_change_a_type_and_add_one_limited_to_a_region():
     mesh = grid_plane(8, 8, 8.0)
     regions = (Region("tail", np.arange(8), 60.0),)
     request = CoatRequest(mm_per_unit=1.0, regions=regions, hair_types={
-        "guard": {"lengthMean": 20.0, "lengthStdDev": 0.0},
+        "guard": {"lengthMean": 20.0, "lengthStdDev": 0.0, "color": (1.0, 0.0, 1.0)},
+        "zigzag": {"bends": 6},
         "spike": {"fraction": 0.5, "lengthMean": 3.0, "diameterMean": 100.0, "regions": "tail"}})
     coat = grow_coat(mesh, FlatField(), request)
     assert coat.type_names[-1] == "spike"
@@ -52,6 +53,9 @@ def test_overrides_change_a_type_and_add_one_limited_to_a_region():
     seg[ends[:-1] - 1] = 0.0
     length = np.add.reduceat(np.append(seg, 0.0), ends - coat.curve_vertex_counts)
     np.testing.assert_allclose(length[guard], 20.0, rtol=1e-4)
+    np.testing.assert_array_equal(coat.type_colors[0], [1.0, 0.0, 1.0])
+    zigzag = coat.type_id == coat.type_names.index("zigzag")
+    assert np.all(coat.curve_vertex_counts[zigzag] == 8)    # exactly 6 bends: 7 pieces, 8 points
 
 
 def test_grass_has_its_own_types():

@@ -119,7 +119,8 @@ def test_region_and_hair_type_properties(registry, stage):
     assert mesh.ApplyAPI(tokens.HAIR_TYPE_API, "guard")
     expected = {"fraction": "float", "lengthMean": "float", "lengthStdDev": "float",
                 "diameterMean": "float", "diameterStdDev": "float", "bends": "int",
-                "bendAngle": "float", "tipTaper": "float", tokens.HAIR_TYPE_COLOR: "color3f"}
+                "bendAngle": "float", "tipTaper": "float", tokens.HAIR_TYPE_COLOR: "color3f",
+                "bendsMax": "int", "droop": "float", "regions": "string[]"}
     assert set(expected) == {*tokens.HAIR_TYPE_FIELDS, tokens.HAIR_TYPE_COLOR}
     for field, type_name in expected.items():
         attr = mesh.GetAttribute(tokens.hair_type_attr("guard", field))

@@ -9,7 +9,7 @@ onto the tangent plane of the blended smooth normal and normalised.
 Where the blend vanishes (at a source or sink point) the Whitney vector at that exact point of the
 triangle is used; where that vanishes too, and on components without constraints, the *fallback*
 direction: a given vector (the pipeline passes "down", −upAxis in mesh space) projected onto the
-tangent plane, or a second fixed axis where the first is nearly normal to the skin.
+tangent plane at the point itself, or a second fixed axis where the first is nearly normal to the skin.
 """
 
 from __future__ import annotations
@@ -152,12 +152,14 @@ class TangentField:
         tiny = (VANISHING_FRACTION * scale)[:, None]
         vectors = _project(np.einsum("hk,hki->hi", barycentric, corners), normals)
         vanished = np.linalg.norm(vectors, axis=1, keepdims=True) <= tiny
+        idle = np.isin(mesh.triangle_component[triangle], self.unconstrained_components)[:, None]
+        vanished &= ~idle
         if vanished.any():
             rows = np.flatnonzero(vanished[:, 0])
             exact = whitney_vectors(mesh, self.one_form, triangle[rows], barycentric[rows])
             vectors[rows] = _project(exact, normals[rows])
             vanished[rows] = np.linalg.norm(vectors[rows], axis=1, keepdims=True) <= tiny[rows]
-        vectors = np.where(vanished, tangent_fallback(normals, self.fallback), vectors)
+        vectors = np.where(vanished | idle, tangent_fallback(normals, self.fallback), vectors)
         return geometry.normalize_rows(vectors)
 
 

@@ -38,12 +38,15 @@ on the diagonal picks the solution without a harmonic part unless edge constrain
 Methods
 -------
 ``"direct"``  SuperLU of the regularised Equation 1 (COLAMD ordering; MMD_AT_PLUS_A is pathological on
-    this system). The reference; used up to ``DIRECT_MAX_EDGES``.
+    this system). The reference; used for small meshes.
 ``"split"``   Without edge constraints Equation 1 decouples into two scalar problems (no inverse of ⋆1
     anywhere, so zero/negative cot weights are fine): a particular solution ``c₁ = D d1ᵀ γ`` of
     ``d1 c₁ = r`` with ``(d1 D d1ᵀ) γ = r`` and any positive diagonal D (⋆1⁻¹ clamped: exact when every
     weight is positive), then ``c = c₁ + d0 α`` with ``L α = vertex − d0ᵀ ⋆1 c₁``. This satisfies both
-    equations of the Hodge decomposition exactly, so it equals the direct solve on genus-0 surfaces.
+    equations of the Hodge decomposition exactly, so it equals the direct solve on genus-0 surfaces
+    (on genus > 0 its harmonic part is ⋆1-orthogonal rather than Euclidean-orthogonal to the
+    harmonic forms, a small difference). The scalar problems use CG with a smoothed-aggregation
+    multigrid preconditioner: 1.3M triangles with a source and a sink in about 5 s on 2 cores.
 ``"cg"``      Conjugate gradients on Equation 1 (Jacobi preconditioner) started from the split solution
     of the vertex and triangle constraints, so only the edges' pull has to be iterated.
 """
@@ -52,6 +55,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy import sparse
+from scipy.linalg import lu_factor, lu_solve
 from scipy.sparse.csgraph import connected_components
 from scipy.sparse.linalg import LinearOperator, cg, splu
 
@@ -63,10 +67,17 @@ from .constraints import FieldConstraints
 
 #: Diagonal shift of M, relative to its mean diagonal, that removes the harmonic null space.
 REGULARISATION = 1e-10
-#: Meshes up to this many edges are solved directly (about 0.6 s at 30k edges on 2 cores).
+#: Without edge constraints, meshes up to this many edges are solved directly (0.8 s at 30k edges on
+#: 2 cores; the split takes 0.7 s at 123k edges where the direct solve takes 7.5 s).
 DIRECT_MAX_EDGES = 40_000
-#: Scalar Poisson problems up to this size are factorised; larger ones use preconditioned CG.
-SCALAR_DIRECT_MAX = 250_000
+#: With edge constraints the direct solve stays the faster one up to about this size (7.5 s at 123k
+#: edges, Jacobi CG 10 s); beyond it only CG scales in memory.
+DIRECT_MAX_EDGES_WITH_EDGE_CONSTRAINTS = 150_000
+#: Multigrid levels stop coarsening at this many unknowns (solved densely).
+COARSE_SIZE = 1500
+#: Jacobi sweeps before and after each coarse correction.
+SMOOTHING_SWEEPS = 2
+MAX_CG_ITERATIONS = 2000
 #: Relative residual at which the iterative solves stop.
 CG_RTOL = 1e-9
 #: The positive clamp of ⋆1 in the split's particular solution, relative to the mean |⋆1|.
@@ -123,13 +134,12 @@ def equation1(mesh: TriMesh, constraints: FieldConstraints) -> tuple[sparse.csr_
     """The regularised system matrix ``M + Zᵀ W Z + εI`` (e × e, CSR) and right-hand side (e,)."""
     areas = geometry.triangle_areas(mesh)
     star0, star1, star2 = dec.star0(mesh, areas), dec.star1(mesh), dec.star2(mesh, areas)
-    D0, D1 = dec.d0(mesh), dec.d1(mesh)
     weight, target = edge_penalty(mesh, constraints)
-    B = sparse.diags(star1) @ D0
-    M = (D1.T @ sparse.diags(star2) @ D1 + B @ sparse.diags(1.0 / star0) @ B.T).tocsr()
+    M = dec.hodge_laplacian1(mesh)
     shift = REGULARISATION * max(M.diagonal().mean(), np.finfo(np.float64).tiny)
     A = (M + sparse.diags(weight + shift)).tocsr()
-    rhs = B @ (constraints.vertex / star0) + D1.T @ (star2 * constraints.triangle) + weight * target
+    rhs = (star1 * (dec.d0(mesh) @ (constraints.vertex / star0))
+           + dec.d1(mesh).T @ (star2 * constraints.triangle) + weight * target)
     return A, rhs
 
 
@@ -139,27 +149,75 @@ def solve_direct(mesh: TriMesh, constraints: FieldConstraints) -> np.ndarray:
     return splu(A.tocsc(), permc_spec="COLAMD").solve(rhs)
 
 
-def _grounded_solve(A: sparse.csr_matrix, rhs: np.ndarray, ground: np.ndarray) -> np.ndarray:
+def _grounded_solve(A: sparse.csr_matrix, rhs: np.ndarray, ground: np.ndarray, points: np.ndarray,
+                    spacing: float) -> np.ndarray:
     """Solve a PSD system whose kernel is the constants on some groups of unknowns.
 
     ``ground`` holds one unknown of each such group (its rhs must sum to 0 over the group). Adding to
     their diagonal makes the matrix definite without changing the solution up to a constant per group:
-    the group's rows sum to zero, so the grounded unknown ends up 0.
+    the group's rows sum to zero, so the grounded unknown ends up 0. ``points`` (k, 3) and ``spacing``
+    (scene units) place the unknowns for the multigrid preconditioner.
     """
     scale = max(np.abs(A.diagonal()).mean(), np.finfo(np.float64).tiny)
     shift = np.zeros(A.shape[0])
     shift[ground] = scale
-    A = (A + sparse.diags(shift)).tocsc()
-    if A.shape[0] <= SCALAR_DIRECT_MAX:
-        return splu(A, permc_spec="MMD_AT_PLUS_A").solve(rhs)
-    return _jacobi_cg(A.tocsr(), rhs)
-
-
-def _jacobi_cg(A: sparse.csr_matrix, rhs: np.ndarray, x0: np.ndarray | None = None) -> np.ndarray:
-    diagonal = A.diagonal()
-    jacobi = LinearOperator(A.shape, matvec=lambda x: x / diagonal, dtype=np.float64)
-    x, _ = cg(A, rhs, x0=x0, rtol=CG_RTOL, maxiter=20 * int(np.sqrt(A.shape[0])) + 1000, M=jacobi)
+    A = (A + sparse.diags(shift)).tocsr()
+    precondition = _multigrid(A, points, spacing)
+    x, _ = cg(A, rhs, rtol=CG_RTOL, maxiter=MAX_CG_ITERATIONS,
+              M=LinearOperator(A.shape, matvec=precondition, dtype=np.float64))
     return x
+
+
+def _multigrid(A: sparse.csr_matrix, points: np.ndarray, spacing: float):
+    """A symmetric smoothed-aggregation V-cycle for ``A`` (a function rhs → approximate solution).
+
+    Aggregates are the unknowns falling in one cube of a grid three spacings wide (coarser levels
+    triple it), so the hierarchy is built with a handful of vectorised sparse products; SuperLU is no
+    option at this size (over 10 min for the 164k-point cot Laplacian with MMD_AT_PLUS_A).
+    """
+    levels = []
+    cell = 3.0 * spacing
+    while A.shape[0] > COARSE_SIZE:
+        keys = np.floor((points - points.min(axis=0)) / cell).astype(np.int64)
+        _, aggregate = np.unique(keys, axis=0, return_inverse=True)
+        aggregate = aggregate.ravel()
+        cell *= 3.0
+        n_coarse = int(aggregate.max()) + 1
+        if n_coarse > 0.8 * A.shape[0]:
+            continue
+        inv_diag = 1.0 / A.diagonal()
+        omega = 4.0 / (3.0 * _spectral_radius(A, inv_diag))
+        T = sparse.csr_matrix((np.ones(A.shape[0]), (np.arange(A.shape[0]), aggregate)),
+                              shape=(A.shape[0], n_coarse))
+        P = (T - omega * (sparse.diags(inv_diag) @ A @ T)).tocsr()
+        levels.append((A, P, P.T.tocsr(), omega * inv_diag))
+        counts = np.bincount(aggregate, minlength=n_coarse)[:, None]
+        points = (T.T @ points) / counts
+        A = (P.T @ A @ P).tocsr()
+    coarse = lu_factor(A.toarray())
+
+    def cycle(b: np.ndarray, level: int = 0) -> np.ndarray:
+        if level == len(levels):
+            return lu_solve(coarse, b)
+        A, P, R, smoother = levels[level]
+        x = smoother * b
+        for _ in range(SMOOTHING_SWEEPS - 1):
+            x += smoother * (b - A @ x)
+        x += P @ cycle(R @ (b - A @ x), level + 1)
+        for _ in range(SMOOTHING_SWEEPS):
+            x += smoother * (b - A @ x)
+        return x
+
+    return cycle
+
+
+def _spectral_radius(A: sparse.csr_matrix, inv_diag: np.ndarray) -> float:
+    """An upper estimate of the spectral radius of ``D⁻¹ A`` (a few power iterations, seeded)."""
+    x = np.random.default_rng(0).standard_normal(A.shape[0])
+    for _ in range(12):
+        x = inv_diag * (A @ x)
+        x /= np.linalg.norm(x)
+    return 1.1 * float(np.linalg.norm(inv_diag * (A @ x)))
 
 
 def _graph_groups(A: sparse.csr_matrix) -> tuple[np.ndarray, int]:
@@ -180,6 +238,7 @@ def solve_split(mesh: TriMesh, constraints: FieldConstraints) -> np.ndarray:
     star0, star1 = dec.star0(mesh, areas), dec.star1(mesh, valid)
     D0 = dec.d0(mesh)
     c1 = np.zeros(mesh.n_edges)
+    spacing = float(np.linalg.norm(D0 @ mesh.points, axis=1).mean())      # mean edge length
 
     triangle = np.where(valid, constraints.triangle, 0.0)
     if np.any(triangle != 0):
@@ -198,21 +257,28 @@ def solve_split(mesh: TriMesh, constraints: FieldConstraints) -> np.ndarray:
                                                                                 minlength=n_groups)
         r = r - np.where(open_group, 0.0, mean)[groups] * a
         first = np.unique(groups, return_index=True)[1]
-        c1 = D * (D1.T @ _grounded_solve(K, r, first[~open_group]))
+        centroids = mesh.points[mesh.triangles[valid]].mean(axis=1)
+        gamma = _grounded_solve(K, r, first[~open_group], centroids, 0.6 * spacing)
+        c1 = D * (D1.T @ gamma)
 
-    L = (D0.T @ sparse.diags(star1) @ D0).tocsr()
+    L = dec.cotangent_laplacian(mesh)
     groups, n_groups = _graph_groups(L)
     vertex = np.asarray(constraints.vertex, dtype=np.float64)
     mean = np.bincount(groups, weights=vertex, minlength=n_groups) / np.bincount(groups, weights=star0,
                                                                                  minlength=n_groups)
     rhs = vertex - mean[groups] * star0 - D0.T @ (star1 * c1)
-    return c1 + D0 @ _grounded_solve(L, rhs, np.unique(groups, return_index=True)[1])
+    ground = np.unique(groups, return_index=True)[1]
+    return c1 + D0 @ _grounded_solve(L, rhs, ground, mesh.points, spacing)
 
 
 def solve_cg(mesh: TriMesh, constraints: FieldConstraints) -> np.ndarray:
     """(e,) Equation 1 by Jacobi-preconditioned CG, started from :func:`solve_split`."""
     A, rhs = equation1(mesh, constraints)
-    return _jacobi_cg(A, rhs, x0=solve_split(mesh, constraints))
+    diagonal = A.diagonal()
+    jacobi = LinearOperator(A.shape, matvec=lambda x: x / diagonal, dtype=np.float64)
+    x, _ = cg(A, rhs, x0=solve_split(mesh, constraints), rtol=CG_RTOL, maxiter=MAX_CG_ITERATIONS,
+              M=jacobi)
+    return x
 
 
 def solve_one_form(mesh: TriMesh, constraints: FieldConstraints, *, method: str = "auto"
@@ -223,8 +289,9 @@ def solve_one_form(mesh: TriMesh, constraints: FieldConstraints, *, method: str 
     ----------
     mesh : the triangle mesh (scene units).
     constraints : vertex (n,), triangle (m,), edge_value / edge_weight (e,), see the module docstring.
-    method : ``"auto"`` (direct up to ``DIRECT_MAX_EDGES`` edges, else split without edge constraints
-        and CG with them), ``"direct"``, ``"split"`` or ``"cg"``.
+    method : ``"auto"`` (direct up to ``DIRECT_MAX_EDGES`` edges, else split; with edge constraints
+        direct up to ``DIRECT_MAX_EDGES_WITH_EDGE_CONSTRAINTS``, else CG), ``"direct"``, ``"split"``
+        or ``"cg"``.
 
     Returns
     -------
@@ -236,10 +303,10 @@ def solve_one_form(mesh: TriMesh, constraints: FieldConstraints, *, method: str 
         raise ValueError(f"unknown field solve method {method!r}; expected one of {METHODS}")
     check_constraints(mesh, constraints)
     if method == "auto":
-        if mesh.n_edges <= DIRECT_MAX_EDGES:
-            method = "direct"
+        if constraints.has_edges:
+            method = "direct" if mesh.n_edges <= DIRECT_MAX_EDGES_WITH_EDGE_CONSTRAINTS else "cg"
         else:
-            method = "cg" if constraints.has_edges else "split"
+            method = "direct" if mesh.n_edges <= DIRECT_MAX_EDGES else "split"
     solver = {"direct": solve_direct, "split": solve_split, "cg": solve_cg}[method]
     one_form = solver(mesh, constraints)
     unconstrained = unconstrained_components(mesh, constraints)

@@ -6,6 +6,7 @@ width ``w`` (scene units) the density at a point is the area-weighted mean of th
 the surface within ``w / 2`` (a disk kernel), so a step between two straight region borders becomes
 a smooth ramp exactly ``w`` wide centred on the border (the semicircle distribution's CDF: 50 % at
 the border, 80 % a quarter of ``w`` beyond it) while the interior of each region keeps its value.
+The blend smooths a varying density primvar over the same disk (a linear ramp stays as it is).
 """
 
 from __future__ import annotations
@@ -101,6 +102,7 @@ class DensityField:
 
     Attributes
     ----------
+    mesh : the triangle mesh.
     corner : (m, 3) hard density at the triangle corners.
     area_mm2 : (m,) triangle areas in mm² (0 for degenerate triangles).
     tri_region : (m,) region index of every triangle, -1 for none.
@@ -156,13 +158,13 @@ def density_field(mesh: TriMesh, request: CoatRequest, rng: np.random.Generator 
     area_mm2 = triangle_areas_mm2(mesh, request.mm_per_unit)
     upper = corner.max(axis=1)
     radius = 0.5 * float(request.region_blend)
-    if radius <= 0.0 or rng is None:
+    area = area_mm2 / request.mm_per_unit ** 2
+    if radius <= 0.0 or rng is None or area.sum() <= 0.0:
         return DensityField(mesh, corner, area_mm2, tri_region, upper, request.mm_per_unit)
+    n_probes = int(min(_MAX_PROBES, np.ceil(area.sum() * (_PROBES_PER_RADIUS / radius) ** 2)))
 
     # Probes: random points standing for equal bits of area, dense enough that every kernel disk
     # holds a few dozen of them.
-    area = area_mm2 / request.mm_per_unit ** 2
-    n_probes = int(min(_MAX_PROBES, np.ceil(area.sum() * (_PROBES_PER_RADIUS / radius) ** 2)))
     ptri = np.repeat(np.arange(len(area)), spread(n_probes, area, rng))
     pbary = uniform_barycentric(rng, len(ptri))
     ppos = np.einsum("ij,ijk->ik", pbary, mesh.points[mesh.triangles[ptri]])
@@ -186,7 +188,7 @@ def density_field(mesh: TriMesh, request: CoatRequest, rng: np.random.Generator 
         corners = mesh.points[mesh.triangles]
         centre = corners.mean(axis=1)
         reach = np.linalg.norm(corners - centre[:, None], axis=2).max(axis=1)
-        spacing = radius / _PROBES_PER_RADIUS
+        spacing = np.sqrt(area.sum() / n_probes)
         near = min(8, len(varies))
         gap, which = cKDTree(ppos[varies]).query(centre, k=near)
         gap, which = gap.reshape(-1, near), which.reshape(-1, near)

@@ -31,6 +31,7 @@ from typing import Mapping
 import numpy as np
 
 from ..errors import ConstraintError
+from ..schema import tokens
 
 #: Regional hair densities of the mouse in hairs/mm² [C67] (neck, shoulder, back, legs, belly), as
 #: the paper uses them; the mouse example assigns them to its region subsets.
@@ -53,7 +54,8 @@ class HairType:
     diameter_mean, diameter_std : µm, at the root.
     bends : fewest sharp bends; ``bends_max`` : most (drawn uniformly per hair in between).
     bend_angle : degrees each bend turns the hair by.
-    tip_taper : 0..1, how much thinner the tip is than the root (width = diameter · (1 − taper · s²)).
+    tip_fraction : ``tipTaper``, the tip's diameter as a fraction of the root's (1 = no taper, 0 = a
+        sharp tip); the width at arc-length fraction s is ``diameter · (1 − (1 − tip_fraction) · s²)``.
     droop : degrees the hair's gentle curve turns it towards the skin from root to tip.
     color : (3,) display colour.
     regions : substrings of region names (case-insensitive) this type is limited to; empty = anywhere.
@@ -68,7 +70,7 @@ class HairType:
     bends: int = 0
     bends_max: int = 0
     bend_angle: float = 0.0
-    tip_taper: float = 0.8
+    tip_fraction: float = 0.2
     droop: float = 0.0
     color: tuple = (0.8, 0.8, 0.8)
     regions: tuple = ()
@@ -78,38 +80,38 @@ class HairType:
 TYPE_FIELDS = MappingProxyType({
     "fraction": "fraction", "lengthMean": "length_mean", "lengthStdDev": "length_std",
     "diameterMean": "diameter_mean", "diameterStdDev": "diameter_std", "bends": "bends",
-    "bendsMax": "bends_max", "bendAngle": "bend_angle", "tipTaper": "tip_taper", "droop": "droop",
-    "displayColor": "color", "regions": "regions"})
+    "bendsMax": "bends_max", "bendAngle": "bend_angle", "tipTaper": "tip_fraction", "droop": "droop",
+    tokens.HAIR_TYPE_COLOR: "color", "regions": "regions"})
 
 #: Region names that take the mouse's whiskers (substrings, case-insensitive).
 WHISKER_REGIONS = ("snout", "muzzle", "whisker", "mystac")
 
 MOUSE = (
     # shares [C66]; lengths after [D26] (estimate); diameters ranked as [S07] (estimate).
-    HairType("guard", 0.023, 10.0, 1.0, 40.0, 5.0, droop=10.0, tip_taper=0.85,
+    HairType("guard", 0.023, 10.0, 1.0, 40.0, 5.0, droop=10.0, tip_fraction=0.15,
              color=(0.85, 0.20, 0.15)),
-    HairType("awl", 0.244, 7.5, 0.8, 30.0, 4.0, droop=8.0, tip_taper=0.8,
+    HairType("awl", 0.244, 7.5, 0.8, 30.0, 4.0, droop=8.0, tip_fraction=0.2,
              color=(0.95, 0.65, 0.20)),
     # one sharp bend [S07]; real bends are close to 90°, 70° keeps the tip from pointing backwards.
     HairType("auchene", 0.019, 7.0, 0.8, 22.0, 3.0, bends=1, bends_max=1, bend_angle=70.0, droop=5.0,
-             tip_taper=0.8, color=(0.30, 0.70, 0.30)),
+             tip_fraction=0.2, color=(0.30, 0.70, 0.30)),
     # three to four alternating bends [D26, S07]; thinnest type [S07]; 12 µm is an estimate.
     HairType("zigzag", 0.715, 5.5, 0.6, 12.0, 2.0, bends=3, bends_max=4, bend_angle=70.0, droop=5.0,
-             tip_taper=0.7, color=(0.30, 0.50, 0.90)),
+             tip_fraction=0.3, color=(0.30, 0.50, 0.90)),
     # mystacial whiskers [DM09]: 5–30 mm long [IW75] (mean, spread estimates); 80 µm at the base and
     # 2 % of the pad's hairs (about 30 whiskers on a pad of ~25 mm² at ~60 hairs/mm²) are estimates.
-    HairType("vibrissa", 0.02, 15.0, 6.0, 80.0, 20.0, droop=15.0, tip_taper=0.95,
+    HairType("vibrissa", 0.02, 15.0, 6.0, 80.0, 20.0, droop=15.0, tip_fraction=0.05,
              color=(0.95, 0.95, 0.95), regions=WHISKER_REGIONS),
 )
 
 GRASS = (
     # Turf grass: blades 2–4 mm wide, 40–80 mm long when kept (estimates for Lolium/Poa lawns).
-    HairType("blade", 0.80, 60.0, 15.0, 3000.0, 700.0, droop=35.0, tip_taper=0.9,
+    HairType("blade", 0.80, 60.0, 15.0, 3000.0, 700.0, droop=35.0, tip_fraction=0.1,
              color=(0.25, 0.60, 0.15)),
-    HairType("fine", 0.15, 40.0, 10.0, 1200.0, 300.0, droop=25.0, tip_taper=0.9,
+    HairType("fine", 0.15, 40.0, 10.0, 1200.0, 300.0, droop=25.0, tip_fraction=0.1,
              color=(0.45, 0.75, 0.25)),
     # flowering stems stand taller and straighter (estimate).
-    HairType("stem", 0.05, 110.0, 20.0, 1500.0, 300.0, droop=10.0, tip_taper=0.3,
+    HairType("stem", 0.05, 110.0, 20.0, 1500.0, 300.0, droop=10.0, tip_fraction=0.7,
              color=(0.80, 0.75, 0.35)),
 )
 
@@ -141,6 +143,9 @@ def resolve_types(preset: str, overrides: Mapping[str, Mapping[str, object]] = M
                                   f"(known: {', '.join(TYPE_FIELDS)})")
         changes = {TYPE_FIELDS[key]: _convert(TYPE_FIELDS[key], value) for key, value in values.items()}
         if name in types:
+            # A new bend count is the count, unless a range is asked for as well.
+            if "bends" in changes and "bends_max" not in changes:
+                changes["bends_max"] = changes["bends"]
             types[name] = replace(types[name], **changes)
         else:
             if "length_mean" not in changes or "diameter_mean" not in changes:
@@ -160,10 +165,10 @@ def resolve_types(preset: str, overrides: Mapping[str, Mapping[str, object]] = M
 def straight_type(types: tuple[HairType, ...]) -> HairType:
     """The control experiment's single straight type: the unrestricted types' share-weighted mean size."""
     free = [t for t in types if not t.regions and t.fraction > 0]
-    w = np.array([t.fraction for t in free]) / sum(t.fraction for t in free)
-    mean = lambda attr: float(w @ [getattr(t, attr) for t in free])  # noqa: E731
-    return HairType("straight", 1.0, mean("length_mean"), mean("length_std"), mean("diameter_mean"),
-                    mean("diameter_std"), tip_taper=mean("tip_taper"), color=(0.7, 0.7, 0.7))
+    share = np.array([t.fraction for t in free]) / sum(t.fraction for t in free)
+    mean = {attr: float(share @ [getattr(t, attr) for t in free])
+            for attr in ("length_mean", "length_std", "diameter_mean", "diameter_std", "tip_fraction")}
+    return HairType("straight", 1.0, color=(0.7, 0.7, 0.7), **mean)
 
 
 def _preset(preset: str):
@@ -202,8 +207,8 @@ def _checked(t: HairType) -> HairType:
         problems.append(f"bends {t.bends}..{t.bends_max} outside 0..{MAX_BENDS}")
     if not 0.0 <= t.bend_angle <= 150.0:
         problems.append(f"bendAngle {t.bend_angle} outside 0..150 degrees")
-    if not 0.0 <= t.tip_taper < 1.0:
-        problems.append(f"tipTaper {t.tip_taper} outside [0, 1)")
+    if not 0.0 <= t.tip_fraction <= 1.0:
+        problems.append(f"tipTaper {t.tip_fraction} outside [0, 1]")
     if len(t.color) != 3:
         problems.append("displayColor needs three components")
     if problems:

@@ -12,6 +12,8 @@ from typing import Mapping
 
 import numpy as np
 
+from ..errors import InputError
+
 INTERPOLATIONS = ("constant", "uniform", "vertex", "faceVarying")
 METHODS = ("field", "wind")
 
@@ -46,7 +48,7 @@ class DensityPrimvar:
     interpolation: str
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True)
 class CoatRequest:
     """Everything the groom stage needs besides the mesh and the field.
 
@@ -87,8 +89,6 @@ class CoatRequest:
 
 def check_request(request: CoatRequest) -> None:
     """Raise :class:`~usd_hairfield.errors.InputError` for values no coat can be grown from."""
-    from ..errors import InputError
-
     if request.method not in METHODS:
         raise InputError(f"unknown method {request.method!r} (expected one of {', '.join(METHODS)})")
     if int(request.count) < 0:

@@ -12,6 +12,7 @@ is linear in the hair count; memory is bounded by sampling large coats in blocks
 from __future__ import annotations
 
 import numpy as np
+from scipy.sparse import coo_matrix
 from scipy.spatial import cKDTree
 
 from ..errors import ConstraintError
@@ -139,11 +140,13 @@ def _greedy_disks(pos: np.ndarray, radius: np.ndarray, priority: np.ndarray) -> 
     """(c,) bool: the candidates sequential dart throwing in ``priority`` order keeps."""
     c = len(pos)
     a, b = _conflicts(pos, radius)
-    a, b = np.concatenate([a, b]), np.concatenate([b, a])
-    order = np.argsort(a, kind="stable")
-    a, b = a[order], b[order]
-    has = np.bincount(a, minlength=c) > 0
-    starts = np.searchsorted(a, np.flatnonzero(has))
+    # Row-sorted symmetric conflict lists (CSR's counting sort is much cheaper than an argsort).
+    rows, cols = np.concatenate([a, b]), np.concatenate([b, a])
+    graph = coo_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(c, c)).tocsr()
+    b = graph.indices
+    a = np.repeat(np.arange(c), np.diff(graph.indptr))
+    has = np.diff(graph.indptr) > 0
+    starts = graph.indptr[:-1][has]
 
     undecided, kept = np.ones(c, dtype=bool), np.zeros(c, dtype=bool)
     big = np.iinfo(np.int64).max
@@ -163,15 +166,15 @@ def _conflicts(pos: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndar
     """Pairs ``(a, b)`` of candidates closer than the mean of their radii, each pair once."""
     octave = np.floor(np.log2(radius / radius.min())).astype(np.int64)
     if octave.max() == 0:
-        a, b = cKDTree(pos).query_pairs(radius.max(), output_type="ndarray").T
+        a, b = _tree(pos).query_pairs(radius.max(), output_type="ndarray").T
     else:
         # Radii spanning octaves: search each octave's pairs with lower octaves at its own radius,
         # so that dense places are not searched at the radius of sparse ones.
         parts_a, parts_b = [], []
         for level in np.unique(octave):
             here, below = np.flatnonzero(octave == level), np.flatnonzero(octave <= level)
-            found = cKDTree(pos[here]).sparse_distance_matrix(
-                cKDTree(pos[below]), radius[here].max(), output_type="ndarray")
+            found = _tree(pos[here]).sparse_distance_matrix(
+                _tree(pos[below]), radius[here].max(), output_type="ndarray")
             parts_a.append(here[found["i"]])
             parts_b.append(below[found["j"]])
         a, b = np.concatenate(parts_a), np.concatenate(parts_b)
@@ -179,6 +182,11 @@ def _conflicts(pos: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndar
         a, b = a[distinct], b[distinct]
     close = np.einsum("ij,ij->i", pos[a] - pos[b], pos[a] - pos[b]) < (0.5 * (radius[a] + radius[b])) ** 2
     return a[close], b[close]
+
+
+def _tree(points: np.ndarray) -> cKDTree:
+    # An unbalanced tree builds twice as fast and answers these small-radius queries as fast.
+    return cKDTree(points, balanced_tree=False, compact_nodes=False)
 
 
 def _draw(density: DensityField, n: int, rng: np.random.Generator, triangles: np.ndarray | None = None

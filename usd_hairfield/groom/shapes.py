@@ -34,7 +34,10 @@ MIN_SEGMENTS = 4
 
 @dataclass(frozen=True, eq=False)
 class TypeTable:
-    """Per-type shape parameters as arrays (one entry per type), in scene units and radians."""
+    """Per-type shape parameters as arrays (one entry per type), in scene units and radians.
+
+    ``tip_taper`` is the fraction of the diameter the tip loses (1 − ``tipTaper``).
+    """
 
     length_mean: np.ndarray
     length_std: np.ndarray
@@ -50,13 +53,15 @@ class TypeTable:
     @classmethod
     def of(cls, types: tuple[HairType, ...], mm_per_unit: float, length_scale: float) -> "TypeTable":
         """Convert mm and µm to scene units and degrees to radians."""
-        col = lambda attr: np.array([getattr(t, attr) for t in types], dtype=np.float64)  # noqa: E731
+        col = {attr: np.array([getattr(t, attr) for t in types], dtype=np.float64)
+               for attr in ("length_mean", "length_std", "diameter_mean", "diameter_std", "bends",
+                            "bends_max", "bend_angle", "tip_fraction", "droop")}
         length = length_scale / mm_per_unit
         diameter = 1e-3 / mm_per_unit
-        return cls(col("length_mean") * length, col("length_std") * length,
-                   col("diameter_mean") * diameter, col("diameter_std") * diameter,
-                   col("bends").astype(np.int64), col("bends_max").astype(np.int64),
-                   np.radians(col("bend_angle")), col("tip_taper"), np.radians(col("droop")),
+        return cls(col["length_mean"] * length, col["length_std"] * length,
+                   col["diameter_mean"] * diameter, col["diameter_std"] * diameter,
+                   col["bends"].astype(np.int64), col["bends_max"].astype(np.int64),
+                   np.radians(col["bend_angle"]), 1.0 - col["tip_fraction"], np.radians(col["droop"]),
                    MIN_WIDTH_UM * diameter)
 
 
@@ -140,21 +145,25 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
     travelled = np.cumsum(seg_length, axis=1)
     elevation = lift + bend[:, None] * (piece % 2) - droop[:, None] * ((travelled - seg_length)
                                                                        / length[:, None])
-    # Coordinates in the hair's plane: along the field direction and along the normal.
-    ahead = np.cumsum(seg_length * np.cos(elevation), axis=1)[valid]
-    up = np.cumsum(seg_length * np.sin(elevation), axis=1)[valid]
+    # Coordinates in the hair's plane (along the field direction, along the normal) and the
+    # fraction of the length travelled, at the end of every segment.
+    ahead = np.cumsum(seg_length * np.cos(elevation), axis=1)[valid].astype(np.float32)
+    up = np.cumsum(seg_length * np.sin(elevation), axis=1)[valid].astype(np.float32)
+    along = (travelled / length[:, None])[valid]
 
+    # float32 from here on: offsets of a few mm lose nothing the float32 output would keep.
     counts = segments + 1
     first_point = np.cumsum(counts) - counts
-    tips = np.ones(int(counts.sum()), dtype=bool)
+    points = np.empty((int(counts.sum()), 3), dtype=np.float32)
+    tips = np.ones(len(points), dtype=bool)
     tips[first_point] = False
+    root32 = root.astype(np.float32)
+    points[first_point] = root32
+    of = np.repeat(np.arange(h), segments)
+    points[tips] = (root32[of] + ahead[:, None] * direction.astype(np.float32)[of]
+                    + up[:, None] * normal.astype(np.float32)[of])
+    taper = np.ones(len(points), dtype=np.float32)
+    taper[tips] = 1.0 - table.tip_taper[type_id][of] * along ** 2
     owner = np.repeat(np.arange(h), counts)
-    planar = np.zeros((len(tips), 3))
-    planar[tips, 0] = ahead
-    planar[tips, 1] = up
-    planar[tips, 2] = (travelled / length[:, None])[valid]
-    points = (root[owner] + planar[:, :1] * direction[owner]) + planar[:, 1:2] * normal[owner]
-    along = planar[:, 2]
-    floor = np.minimum(diameter, table.min_width)[owner]
-    widths = np.maximum(diameter[owner] * (1.0 - table.tip_taper[type_id][owner] * along ** 2), floor)
-    return points.astype(np.float32), counts.astype(np.int32), widths.astype(np.float32)
+    widths = np.maximum(diameter[owner] * taper, np.minimum(diameter, table.min_width)[owner])
+    return points, counts.astype(np.int32), widths.astype(np.float32)

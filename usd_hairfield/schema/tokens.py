@@ -38,7 +38,7 @@ REGION_DENSITY = "hairfield:density"
 # HairTypeAPI:<name> on the Mesh: "hairtype:<name>:<field>" ----------------------------------------
 HAIR_TYPE_NAMESPACE = "hairtype"
 HAIR_TYPE_FIELDS = ("fraction", "lengthMean", "lengthStdDev", "diameterMean", "diameterStdDev",
-                    "bends", "bendAngle", "tipTaper")
+                    "bends", "bendsMax", "bendAngle", "tipTaper", "droop", "regions")
 HAIR_TYPE_COLOR = "color"             # color3f, display colour of the type (not a scalar field)
 
 

@@ -1,0 +1,255 @@
+"""Equation 1: known fields on small meshes, the units convention, topology edge cases, fast paths."""
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from meshes import grid_plane, icosphere, merged, torus, uv_sphere
+from usd_hairfield.errors import ConstraintError
+from usd_hairfield.field import FieldConstraints, dec, solve_field, solve_one_form
+from usd_hairfield.field.interpolate import tangent_fallback
+from usd_hairfield.mesh import geometry
+from usd_hairfield.mesh.topology import build_trimesh
+
+
+def constraints_for(mesh, *, vertex=None, triangle=None, edge_value=None, edge_weight=None):
+    none = FieldConstraints.none(mesh.n_points, len(mesh.triangles), mesh.n_edges)
+    pick = lambda given, default: default if given is None else np.asarray(given, dtype=np.float64)
+    return FieldConstraints(pick(vertex, none.vertex), pick(triangle, none.triangle),
+                            pick(edge_value, none.edge_value), pick(edge_weight, none.edge_weight))
+
+
+def poles(mesh, source=-1.0, sink=1.0):
+    """Source at the +z pole, sink at the −z pole."""
+    vertex = np.zeros(mesh.n_points)
+    vertex[np.argmax(mesh.points[:, 2])] = source
+    vertex[np.argmin(mesh.points[:, 2])] = sink
+    return vertex
+
+
+def pole_vortices(mesh, strength=1.0):
+    """+strength spread by area over the triangles at the +z pole, −strength at the −z pole."""
+    areas = geometry.triangle_areas(mesh)
+    triangle = np.zeros(len(mesh.triangles))
+    for pole, sign in ((np.argmax(mesh.points[:, 2]), 1.0), (np.argmin(mesh.points[:, 2]), -1.0)):
+        ring = (mesh.triangles == pole).any(axis=1)
+        triangle[ring] = sign * strength * areas[ring] / areas[ring].sum()
+    return triangle
+
+
+def random_points(mesh, count=4000, seed=0):
+    rng = np.random.default_rng(seed)
+    triangle = rng.integers(0, len(mesh.triangles), count)
+    barycentric = rng.dirichlet((1.0, 1.0, 1.0), count)
+    position = np.einsum("hk,hki->hi", barycentric, mesh.points[mesh.triangles[triangle]])
+    return triangle, barycentric, position
+
+
+def angles(a, b):
+    """Degrees between rows of a and b (b need not be unit)."""
+    b = b / np.linalg.norm(b, axis=1, keepdims=True)
+    return np.degrees(np.arccos(np.clip(np.einsum("hi,hi->h", a, b), -1.0, 1.0)))
+
+
+def tangent(vectors, position):
+    unit = position / np.linalg.norm(position, axis=1, keepdims=True)
+    return vectors - np.einsum("hi,hi->h", vectors, unit)[:, None] * unit
+
+
+def assert_usable(directions, normals):
+    assert np.isfinite(directions).all()
+    np.testing.assert_allclose(np.linalg.norm(directions, axis=1), 1.0, atol=1e-12)
+    assert np.abs(np.einsum("hi,hi->h", directions, normals)).max() < 1e-9
+
+
+@pytest.mark.parametrize("mesh", [icosphere(3), uv_sphere(24, 12)], ids=["icosphere", "uv-sphere-quads"])
+def test_source_and_sink_flow_along_meridians(mesh):
+    field = solve_field(mesh, constraints_for(mesh, vertex=poles(mesh)))
+    triangle, barycentric, position = random_points(mesh)
+    directions = field.directions(mesh, triangle, barycentric)
+    south = tangent(np.tile([0.0, 0.0, -1.0], (len(position), 1)), position)
+    assert np.median(angles(directions, south)) < 2.0
+    assert_usable(directions, field.normals(mesh, triangle, barycentric))
+
+
+def test_opposite_pole_vortices_give_zonal_flow_counter_clockwise_about_z():
+    mesh = icosphere(3)
+    field = solve_field(mesh, constraints_for(mesh, triangle=pole_vortices(mesh)))
+    triangle, barycentric, position = random_points(mesh)
+    east = np.cross([0.0, 0.0, 1.0], position)          # counter-clockwise seen from +z
+    keep = np.linalg.norm(east, axis=1) > 0.2
+    error = angles(field.directions(mesh, triangle, barycentric)[keep], east[keep])
+    assert np.median(error) < 2.0
+
+
+def test_vertex_and_triangle_values_are_integrated_divergence_and_circulation():
+    mesh = icosphere(2)
+    vertex, triangle = poles(mesh, -2.0, 2.0), pole_vortices(mesh, 1.5)
+    one_form, _ = solve_one_form(mesh, constraints_for(mesh, vertex=vertex, triangle=triangle))
+    divergence = dec.d0(mesh).T @ (dec.star1(mesh) * one_form)
+    np.testing.assert_allclose(divergence, vertex, atol=1e-7)
+    np.testing.assert_allclose(dec.d1(mesh) @ one_form, triangle, atol=1e-7)
+
+
+def _row_edges(mesh, y):
+    """The edges of the plane lying on the line at height y (oriented +x: tail < head)."""
+    p = mesh.points[mesh.edges]
+    return (np.abs(p[:, 0, 1] - y) < 1e-9) & (np.abs(p[:, 1, 1] - y) < 1e-9)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_edge_constraints_along_a_line_are_followed_or_opposed(sign):
+    mesh = grid_plane(16, 16)
+    line = _row_edges(mesh, 0.5)
+    field = solve_field(mesh, constraints_for(mesh, edge_value=sign * line, edge_weight=10.0 * line))
+    triangle, barycentric, position = random_points(mesh)
+    near = np.abs(position[:, 1] - 0.5) < 0.1
+    along = np.tile([sign, 0.0, 0.0], (int(near.sum()), 1))
+    assert np.median(angles(field.directions(mesh, triangle[near], barycentric[near]), along)) < 3.0
+
+
+def test_default_edge_weight_pulls_visibly_but_a_source_still_shows():
+    mesh = uv_sphere(32, 16)
+    z = mesh.points[mesh.edges][:, :, 2]
+    equator = (np.abs(z) < 1e-9).all(axis=1)
+    p = mesh.points[mesh.edges]
+    east = np.einsum("ei,ei->e", np.cross([0.0, 0.0, 1.0], p[:, 0]), p[:, 1] - p[:, 0])
+    constraints = constraints_for(mesh, vertex=poles(mesh), edge_value=np.sign(east) * equator,
+                                  edge_weight=10.0 * equator)
+    field = solve_field(mesh, constraints)
+    triangle, barycentric, position = random_points(mesh)
+    directions = field.directions(mesh, triangle, barycentric)
+    band = np.abs(position[:, 2]) < 0.05
+    cap = position[:, 2] > 0.9
+    # At the equator the edges' pull (g = 1) and the unit source's flux (|u| ≈ 0.56 there, in
+    # unit-area units) are comparable, and the edges constrain only the zonal component: ≈ 45°.
+    assert 35.0 < np.median(angles(directions[band], np.cross([0.0, 0.0, 1.0], position[band]))) < 55.0
+    south = tangent(np.tile([0.0, 0.0, -1.0], (int(cap.sum()), 1)), position[cap])
+    assert np.median(angles(directions[cap], south)) < 10.0
+
+
+def _vertex_directions(field, mesh):
+    """(n, 3) the field direction at every point, sampled at a corner of a triangle using it."""
+    flat = np.argsort(mesh.triangles.ravel(), kind="stable")
+    first = flat[np.searchsorted(mesh.triangles.ravel()[flat], np.arange(mesh.n_points))]
+    barycentric = np.zeros((mesh.n_points, 3))
+    barycentric[np.arange(mesh.n_points), first % 3] = 1.0
+    return field.directions(mesh, first // 3, barycentric)
+
+
+@pytest.mark.parametrize("kind", ["meridians", "spiral", "edges"])
+def test_directions_do_not_depend_on_resolution_or_scale(kind):
+    coarse, fine = uv_sphere(16, 8), uv_sphere(32, 16, radius=100.0)
+    fields = []
+    for mesh in (coarse, fine):
+        p = mesh.points[mesh.edges]
+        band = (np.abs(p[:, :, 2]) < 1e-9).all(axis=1)
+        east = np.sign(np.einsum("ei,ei->e", np.cross([0.0, 0.0, 1.0], p[:, 0]), p[:, 1] - p[:, 0]))
+        constraints = {
+            "meridians": constraints_for(mesh, vertex=poles(mesh)),
+            "spiral": constraints_for(mesh, vertex=poles(mesh), triangle=pole_vortices(mesh, 1.0)),
+            "edges": constraints_for(mesh, vertex=poles(mesh), edge_value=east * band, edge_weight=10.0 * band),
+        }[kind]
+        fields.append(_vertex_directions(solve_field(mesh, constraints), mesh))
+    # Coarse points are fine points (the grid halves): compare there, away from the poles.
+    match = cKDTree(fine.points / 100.0).query(coarse.points)[1]
+    keep = np.abs(coarse.points[:, 2]) < 0.99
+    assert np.median(angles(fields[0][keep], fields[1][match][keep])) < 2.0
+
+
+def test_spiral_pitch_is_set_by_the_ratio_of_strengths():
+    mesh = icosphere(3)
+    field = solve_field(mesh, constraints_for(mesh, vertex=poles(mesh), triangle=pole_vortices(mesh, 1.0)))
+    triangle, barycentric, position = random_points(mesh)
+    keep = np.abs(position[:, 2]) < 0.8
+    d = field.directions(mesh, triangle[keep], barycentric[keep])
+    east = np.cross([0.0, 0.0, 1.0], position[keep])
+    south = tangent(np.tile([0.0, 0.0, -1.0], (int(keep.sum()), 1)), position[keep])
+    pitch = np.degrees(np.arctan2(np.einsum("hi,hi->h", d, east / np.linalg.norm(east, axis=1, keepdims=True)),
+                                  np.einsum("hi,hi->h", d, south / np.linalg.norm(south, axis=1, keepdims=True))))
+    # equal unit flux and circulation: |u_east| = |u_south| everywhere, a 45° spiral
+    assert abs(np.median(pitch) - 45.0) < 2.0
+
+
+def test_torus_with_source_and_sink():
+    mesh = torus()
+    vertex = np.zeros(mesh.n_points)
+    vertex[np.argmax(mesh.points[:, 0])] = -1.0
+    vertex[np.argmin(mesh.points[:, 0])] = 1.0
+    one_form, unconstrained = solve_one_form(mesh, constraints_for(mesh, vertex=vertex))
+    assert unconstrained == ()
+    np.testing.assert_allclose(dec.d0(mesh).T @ (dec.star1(mesh) * one_form), vertex, atol=1e-7)
+    np.testing.assert_allclose(dec.d1(mesh) @ one_form, 0.0, atol=1e-7)
+    field = solve_field(mesh, constraints_for(mesh, vertex=vertex))
+    triangle, barycentric, position = random_points(mesh)
+    directions = field.directions(mesh, triangle, barycentric)
+    assert_usable(directions, field.normals(mesh, triangle, barycentric))
+    # from the source at +x the flow goes round both halves of the ring to the sink at −x:
+    # counter-clockwise about z where y > 0, clockwise where y < 0
+    side = np.abs(position[:, 1]) > 0.3
+    east = np.cross([0.0, 0.0, 1.0], position[side])
+    assert np.mean(np.sign(np.einsum("hi,hi->h", directions[side], east)) == np.sign(position[side, 1])) > 0.95
+
+
+def test_unconstrained_component_gets_the_fallback_and_is_reported():
+    body = icosphere(2)
+    eye = icosphere(1, radius=0.2)
+    mesh = merged(body, build_trimesh(eye.points + [3.0, 0.0, 0.0], np.full(len(eye.triangles), 3),
+                                      eye.triangles.ravel()))
+    vertex = np.zeros(mesh.n_points)
+    vertex[:body.n_points] = poles(body)
+    field = solve_field(mesh, constraints_for(mesh, vertex=vertex), fallback=(0.0, -1.0, 0.0))
+    assert field.unconstrained_components == (1,)
+    on_eye = np.flatnonzero(mesh.triangle_component == 1)
+    barycentric = np.full((len(on_eye), 3), 1.0 / 3.0)
+    directions = field.directions(mesh, on_eye, barycentric)
+    normals = field.normals(mesh, on_eye, barycentric)
+    np.testing.assert_allclose(directions, tangent_fallback(normals, np.array([0.0, -1.0, 0.0])), atol=1e-12)
+    assert_usable(directions, normals)
+    assert np.all(solve_one_form(mesh, constraints_for(mesh, vertex=vertex))[0][body.n_edges:] == 0.0)
+
+
+def test_degenerate_and_obtuse_triangles_do_not_break_the_solve():
+    plane = grid_plane(8, 8)
+    rng = np.random.default_rng(5)
+    points = plane.points + np.c_[rng.uniform(-0.05, 0.05, (plane.n_points, 2)), np.zeros(plane.n_points)]
+    points[40] = points[41]                      # collapses two quads' triangles to zero area
+    mesh = build_trimesh(points, plane.face_vertex_counts, plane.face_vertex_indices)
+    assert (~geometry.valid_triangles(mesh)).any() and (dec.star1(mesh) < 0).any()
+    vertex = np.zeros(mesh.n_points)
+    vertex[10], vertex[70] = -1.0, 1.0
+    triangle = np.zeros(len(mesh.triangles))
+    triangle[30] = 1.0
+    for method in ("direct", "split"):
+        field = solve_field(mesh, constraints_for(mesh, vertex=vertex, triangle=triangle), method=method)
+        t = np.arange(len(mesh.triangles)).repeat(4)
+        b = np.tile([[1, 0, 0], [0, 1, 0], [0, 0, 1], [1 / 3, 1 / 3, 1 / 3]], (len(mesh.triangles), 1))
+        assert_usable(field.directions(mesh, t, b), field.normals(mesh, t, b))
+
+
+def test_split_path_matches_the_direct_solve():
+    mesh = icosphere(4)
+    constraints = constraints_for(mesh, vertex=poles(mesh), triangle=pole_vortices(mesh, 0.7))
+    triangle, barycentric, _ = random_points(mesh)
+    reference = solve_field(mesh, constraints, method="direct").directions(mesh, triangle, barycentric)
+    fast = solve_field(mesh, constraints, method="split").directions(mesh, triangle, barycentric)
+    assert angles(fast, reference).max() < 0.5
+
+
+def test_cg_path_matches_the_direct_solve_with_edge_constraints():
+    mesh = uv_sphere(48, 24)
+    p = mesh.points[mesh.edges]
+    band = (np.abs(p[:, :, 2]) < 1e-9).all(axis=1)
+    constraints = constraints_for(mesh, vertex=poles(mesh), edge_value=band * 1.0, edge_weight=10.0 * band)
+    triangle, barycentric, _ = random_points(mesh)
+    reference = solve_field(mesh, constraints, method="direct").directions(mesh, triangle, barycentric)
+    iterative = solve_field(mesh, constraints, method="cg").directions(mesh, triangle, barycentric)
+    assert angles(iterative, reference).max() < 0.5
+
+
+def test_wrong_constraint_sizes_are_a_clear_error():
+    mesh = icosphere(1)
+    with pytest.raises(ConstraintError, match="vertex"):
+        solve_one_form(mesh, constraints_for(mesh, vertex=np.zeros(3)))
+    with pytest.raises(ConstraintError, match="negative"):
+        solve_one_form(mesh, constraints_for(mesh, edge_weight=-np.ones(mesh.n_edges)))
