@@ -206,3 +206,25 @@ def test_a_mesh_without_st_still_grows_hair_and_warns(tmp_path, caplog):
     assert result.meshes[0].hairs == 400 and result.meshes[0].direction_map is None
     assert "/Grid: no direction map baked because it has no primvars:st" in caplog.text
     assert not (tmp_path / "textures").exists()
+
+
+def test_a_painted_density_map_thins_the_coat(tmp_path):
+    import OpenImageIO as oiio
+
+    source = uv_grid_asset(tmp_path / "grid.usda")
+    painted = np.zeros((64, 64, 1), dtype=np.float32)
+    painted[:, 24:] = 1.0  # bald for u < 0.375, full density beyond
+    image = oiio.ImageBuf(oiio.ImageSpec(64, 64, 1, "uint8"))
+    image.set_pixels(oiio.ROI(0, 64, 0, 64, 0, 1, 0, 1), painted)
+    assert image.write(str(tmp_path / "density.png")), image.geterror()
+    stage = Usd.Stage.Open(str(source))
+    authoring.apply_hair_field(stage.GetPrimAtPath("/Grid"), count=0, density=1.0,
+                               density_map="./density.png")
+    stage.GetRootLayer().Save()
+    result = usd_hairfield.process(source)
+    data = read_curves(result.groomed_layer, "/Grid_hair/curves")
+    x = data["points"][data["starts"]][:, 0]
+    assert np.count_nonzero(x < 1.0) == 0  # the bald quarter (the grid's first column, u < 0.25)
+    assert np.count_nonzero(x > 2.0) > 3 * np.count_nonzero((x > 1.0) & (x < 2.0))
+    # 1 hair/mm² on the 20 mm × 40 mm at full density, plus half of the 10 mm ramp column
+    assert abs(len(x) - (800 + 200)) < 0.05 * 1000

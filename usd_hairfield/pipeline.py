@@ -21,6 +21,7 @@ from .groom.coat import grow_chunk, plan_coat
 from .groom.request import CoatRequest, DensityPrimvar, Region
 from .io import curves as curve_io
 from .io import layers, maps
+from .io.density_map import read_density_map
 from .mesh.constraints import field_constraints
 from .mesh.frames import follow_skin, skin_frames
 from .mesh.geometry import normalize_rows, vertex_normals
@@ -244,13 +245,30 @@ def coat_request(source: MeshInput, *, method: str, max_hairs: int | None,
     density = None
     if source.density_values is not None:
         density = DensityPrimvar(source.density_values, source.density_interpolation)
+    density_scale = None
+    if source.density_map and source.st is None:
+        log.warning("%s: %s is ignored because the mesh has no primvars:st", source.prim_path,
+                    tokens.DENSITY_MAP)
+    elif source.density_map:
+        density_scale = _painted_scale(source)
     return CoatRequest(
         preset=source.params.preset, count=source.params.count, seed=source.params.seed,
         lift_angle=source.params.lift_angle, length_scale=source.params.length_scale,
         region_blend=source.params.region_blend, mm_per_unit=source.meters_per_unit * 1000.0,
         regions=tuple(Region(r.name, r.faces, r.density) for r in source.regions),
-        density=density, hair_types=source.hair_types, method=method,
+        density=density, density_scale=density_scale, hair_types=source.hair_types, method=method,
         wind_direction=tuple(float(x) for x in wind_direction), max_hairs=max_hairs)
+
+
+def _painted_scale(source: MeshInput) -> np.ndarray:
+    """(m, 3) the painted density map (first channel, 0..1) at every triangle corner's UV.
+
+    The map scales the density at the corners, so its detail is resolved at the mesh's resolution.
+    """
+    m = len(source.mesh.triangles)
+    corners = np.repeat(np.arange(m), 3)
+    weights = np.tile(np.eye(3), (m, 1))
+    return read_density_map(source.density_map, source.st, corners, weights).reshape(m, 3)
 
 
 def _write_mesh(stage: Usd.Stage, job: _MeshJob, tangent_field, plan, warnings: list,

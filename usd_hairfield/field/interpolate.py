@@ -128,7 +128,8 @@ class TangentField:
         """(h, 3) unit smooth normals at points ``barycentric`` (h, 3) of triangles ``triangle`` (h,)."""
         triangle = np.asarray(triangle, dtype=np.int64)
         blend = np.einsum("hk,hki->hi", barycentric, self.vertex_normals[mesh.triangles[triangle]])
-        flat = geometry.triangle_normals(mesh)[triangle] if len(triangle) else np.zeros((0, 3))
+        corners = mesh.points[mesh.triangles[triangle]]
+        flat = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
         length = np.linalg.norm(blend, axis=1, keepdims=True)
         # Opposite normals at the corners (a fold) can cancel: the face's own normal is then the skin's.
         return geometry.normalize_rows(np.where(length > 1e-6, blend, flat))

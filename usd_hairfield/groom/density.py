@@ -87,6 +87,11 @@ def corner_density(mesh: TriMesh, request: CoatRequest, tri_region: np.ndarray) 
     if in_region.any():
         region_density = np.array([r.density for r in request.regions], dtype=np.float64)
         corner[in_region] = region_density[tri_region[in_region], None]
+    if request.density_scale is not None:
+        scale = np.asarray(request.density_scale, dtype=np.float64)
+        if scale.shape != corner.shape or not np.all(np.isfinite(scale) & (scale >= 0)):
+            raise ConstraintError(f"the density map must give one finite factor >= 0 per triangle corner")
+        corner = corner * scale
     return corner
 
 

@@ -67,6 +67,8 @@ class CoatRequest:
         (fields as in :data:`.presets.TYPE_FIELDS`).
     method : ``field`` (the paper's method) or ``wind`` (its control experiment).
     wind_direction : mesh-local direction of the wind for ``method="wind"``.
+    density_scale : (m, 3) factor on the density at every triangle corner (a painted density map
+        sampled at the corners' UVs), None = 1 everywhere.
     max_hairs : refuse coats with more hairs than this (``--max-hairs``), None = no limit.
     memory_budget : refuse coats whose estimated memory exceeds this many bytes.
     """
@@ -83,6 +85,7 @@ class CoatRequest:
     hair_types: Mapping[str, Mapping[str, float]] = field(default_factory=lambda: MappingProxyType({}))
     method: str = "field"
     wind_direction: tuple = (0.0, 0.0, -1.0)
+    density_scale: np.ndarray | None = None
     max_hairs: int | None = None
     memory_budget: int = 4 << 30
 
