@@ -57,6 +57,8 @@ def build_parser() -> argparse.ArgumentParser:
     preview.add_argument("--color-by", choices=("type", "direction"), default="type")
     preview.add_argument("--size", type=_size, default=(800, 600), metavar="WxH")
     preview.add_argument("--frame", type=float, metavar="TIME")
+    preview.add_argument("--guides", action="store_true",
+                         help="draw the field's guide arrows instead of the hair")
     preview.add_argument("--quiet", "-q", action="store_true")
 
     commands.add_parser("plugin-path", help="print the folder for PXR_PLUGINPATH_NAME")
@@ -142,7 +144,7 @@ def _preview(args) -> int:
 
     width, height = args.size
     path = render_preview(args.input, args.output, color_by=args.color_by, width=width, height=height,
-                          frame=args.frame)
+                          frame=args.frame, guides=args.guides)
     logging.getLogger("usd_hairfield").info("wrote %s", path)
     return EXIT_OK
 

@@ -22,6 +22,7 @@ from .groom.request import CoatRequest, DensityPrimvar, Region
 from .io import curves as curve_io
 from .io import layers, maps
 from .io.density_map import read_density_map
+from .io.guides import define_guides, field_guides
 from .mesh.constraints import field_constraints
 from .mesh.frames import follow_skin, skin_frames
 from .mesh.geometry import normalize_rows, vertex_normals
@@ -31,8 +32,6 @@ from .schema import tokens
 
 log = logging.getLogger("usd_hairfield")
 
-#: Guides show at most this many arrows per mesh (a subsample of the vertices beyond it).
-MAX_GUIDES = 20000
 #: Coats above this many hairs are split into curves_0000, curves_0001, … (SPEC §5), grown one by one.
 CHUNK_HAIRS = 1_000_000
 #: Direction maps go to this folder beside the hair layer (SPEC §5).
@@ -292,7 +291,9 @@ def _write_mesh(stage: Usd.Stage, job: _MeshJob, tangent_field, plan, warnings: 
             hairs_per_type[type_name] = hairs_per_type.get(type_name, 0) + int(n)
         bar.advance(stop - start)
     if tangent_field is not None:
-        _define_guides(stage, str(xform_path.AppendChild(tokens.GUIDES)), source, tangent_field)
+        guides = field_guides(source.mesh, tangent_field.vertex_vectors, tangent_field.vertex_normals,
+                              _constraints(source))
+        define_guides(stage, str(xform_path.AppendChild(tokens.GUIDES)), guides)
     prim.CreateRelationship(tokens.OUTPUT, custom=False).SetTargets([xform_path])
     direction_map = None
     if opts.bake_maps or source.params.bake_direction_map:
@@ -367,9 +368,7 @@ def _pose_curves(curves, coat, rest_mesh, poses) -> None:
 
 def _solve(source: MeshInput, down: np.ndarray, warnings: list) -> TangentField:
     mesh = source.mesh
-    constraints = field_constraints(mesh, source.vertex_constraint, source.face_constraint,
-                                    source.edge_constraint, source.edge_weight)
-    tangent_field = solve_field(mesh, constraints, fallback=tuple(down))
+    tangent_field = solve_field(mesh, _constraints(source), fallback=tuple(down))
     unconstrained = tangent_field.unconstrained_components
     if unconstrained:
         if len(unconstrained) == mesh.n_components:
@@ -381,6 +380,11 @@ def _solve(source: MeshInput, down: np.ndarray, warnings: list) -> TangentField:
                        f"combed downwards (-{source.up_axis}, projected onto the skin)")
         warnings.append(message)
     return tangent_field
+
+
+def _constraints(source: MeshInput):
+    return field_constraints(source.mesh, source.vertex_constraint, source.face_constraint,
+                             source.edge_constraint, source.edge_weight)
 
 
 def _pieces(mesh, components) -> str:
@@ -402,18 +406,3 @@ def to_mesh_local(prim: Usd.Prim, direction_world, time) -> np.ndarray:
     return normalize_rows(np.array(local, dtype=np.float64)[None])[0]
 
 
-def _define_guides(stage, path: str, source: MeshInput, tangent_field: TangentField) -> None:
-    mesh = source.mesh
-    used = np.unique(mesh.triangles)
-    if len(used) > MAX_GUIDES:
-        used = used[np.linspace(0, len(used) - 1, MAX_GUIDES).astype(np.int64)]
-    vectors = tangent_field.vertex_vectors[used]
-    normals = tangent_field.vertex_normals[used]
-    vectors = vectors - np.sum(vectors * normals, axis=1, keepdims=True) * normals
-    magnitude = np.linalg.norm(vectors, axis=1)
-    scale = np.percentile(magnitude, 95) if magnitude.size else 1.0
-    strength = magnitude / scale if scale > 0 else np.zeros_like(magnitude)
-    edge_lengths = np.linalg.norm(mesh.points[mesh.edges[:, 1]] - mesh.points[mesh.edges[:, 0]], axis=1)
-    arrow = 0.6 * float(np.median(edge_lengths))
-    curve_io.define_guides(stage, path, mesh.points[used], normalize_rows(vectors) * arrow, strength,
-                           width=0.05 * arrow)

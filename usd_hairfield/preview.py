@@ -54,7 +54,8 @@ class _Scene:
 
 
 def render_preview(path: str | os.PathLike, output_png: str | os.PathLike, *, color_by: str = "type",
-                   width: int = 800, height: int = 600, frame: float | None = None) -> Path:
+                   width: int = 800, height: int = 600, frame: float | None = None,
+                   guides: bool = False) -> Path:
     """Render a stage's meshes and hair curves to a picture.
 
     Parameters
@@ -66,6 +67,7 @@ def render_preview(path: str | os.PathLike, output_png: str | os.PathLike, *, co
     width, height : picture size, pixels.
     frame : the time code to render; default the stage's start time code if it has one, else the
         default time.
+    guides : draw the guide curves (``purpose = "guide"``: the field arrows) instead of the hair.
 
     Returns
     -------
@@ -93,7 +95,7 @@ def render_preview(path: str | os.PathLike, output_png: str | os.PathLike, *, co
         time = Usd.TimeCode(stage.GetStartTimeCode())
     else:
         time = Usd.TimeCode.Default()
-    scene = _collect(stage, time, color_by)
+    scene = _collect(stage, time, color_by, guides)
     if len(scene.triangle_points) == 0 and len(scene.curve_counts) == 0:
         raise InputError("nothing to preview: no visible Mesh or BasisCurves with points", file=path)
     picture = _render(scene, width, height, UsdGeom.GetStageUpAxis(stage))
@@ -102,15 +104,16 @@ def render_preview(path: str | os.PathLike, output_png: str | os.PathLike, *, co
 
 # Gathering ---------------------------------------------------------------------------------------
 
-def _collect(stage: Usd.Stage, time: Usd.TimeCode, color_by: str) -> _Scene:
+def _collect(stage: Usd.Stage, time: Usd.TimeCode, color_by: str, guides: bool = False) -> _Scene:
     xforms = UsdGeom.XformCache(time)
     meshes, curves = [], []
     for prim in Usd.PrimRange.Stage(stage, Usd.TraverseInstanceProxies()):  # prims, not elements
         if not prim.IsA(UsdGeom.Mesh) and not prim.IsA(UsdGeom.BasisCurves):
             continue
         imageable = UsdGeom.Imageable(prim)
-        if (imageable.ComputeVisibility(time) == UsdGeom.Tokens.invisible
-                or imageable.ComputePurpose() == UsdGeom.Tokens.guide):
+        is_guide = imageable.ComputePurpose() == UsdGeom.Tokens.guide
+        if imageable.ComputeVisibility(time) == UsdGeom.Tokens.invisible or (
+                is_guide != (guides and prim.IsA(UsdGeom.BasisCurves))):
             continue
         points = np.asarray(UsdGeom.PointBased(prim).GetPointsAttr().Get(time) or [], dtype=np.float64)
         if len(points) == 0:

@@ -53,13 +53,15 @@ def d1(mesh: TriMesh) -> sparse.csr_matrix:
 
 def corner_cotangents(mesh: TriMesh, valid: np.ndarray | None = None) -> np.ndarray:
     """(m, 3) cotangent of the angle at each triangle corner, 0 on degenerate triangles (dimensionless)."""
-    valid = geometry.valid_triangles(mesh) if valid is None else valid
+    areas = geometry.triangle_areas(mesh)
+    valid = geometry.valid_triangles(mesh, areas) if valid is None else valid
     p = mesh.points[mesh.triangles]
     a = p[:, [1, 2, 0]] - p                      # corner k → corner k+1
     b = p[:, [2, 0, 1]] - p                      # corner k → corner k+2
     dot = np.einsum("tki,tki->tk", a, b)
-    cross = np.linalg.norm(np.cross(a, b), axis=2)
-    return np.divide(dot, cross, out=np.zeros_like(dot), where=valid[:, None] & (cross > 0))
+    # |a × b| is twice the triangle's area at every corner
+    double_area = np.broadcast_to(2.0 * areas[:, None], dot.shape)
+    return np.divide(dot, double_area, out=np.zeros_like(dot), where=valid[:, None] & (double_area > 0))
 
 
 def star0(mesh: TriMesh, areas: np.ndarray | None = None) -> np.ndarray:
@@ -104,14 +106,15 @@ def star2(mesh: TriMesh, areas: np.ndarray | None = None) -> np.ndarray:
     return np.divide(1.0, areas, out=np.zeros_like(areas), where=valid)
 
 
-def cotangent_laplacian(mesh: TriMesh) -> sparse.csr_matrix:
+def cotangent_laplacian(mesh: TriMesh, weights: np.ndarray | None = None) -> sparse.csr_matrix:
     """(n, n) positive semi-definite cotangent Laplacian ``L = d0ᵀ ⋆1 d0`` (dimensionless).
 
     It is the P1 finite-element stiffness matrix, so it is PSD even with obtuse triangles; its kernel
-    is the constants on each connected component.
+    is the constants on each connected component. ``weights`` is ``star1(mesh)`` when already known.
     """
     D0 = d0(mesh)
-    return (D0.T @ sparse.diags(star1(mesh)) @ D0).tocsr()
+    weights = star1(mesh) if weights is None else weights
+    return (D0.T @ sparse.diags(weights) @ D0).tocsr()
 
 
 def hodge_laplacian1(mesh: TriMesh) -> sparse.csr_matrix:

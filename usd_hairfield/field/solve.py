@@ -28,8 +28,10 @@ so the discrete divergence ``d0ᵀ ⋆1 c`` (the net flux of ``c`` *into* each d
   ``Σ_e W (c_e − c_z,e)² L_ref / h_e ≈ W ∫_curve (u·t − g)² dl``, a line integral that converges
   under subdivision, while ``cᵀ M c`` becomes ``L_ref² cᵀ M c``. We keep M in scene units and divide
   the penalty by ``L_ref²`` instead: ``W_e = W / (L_ref h_e)``, ``c_z,e = g_e h_e / L_ref``.
-  With W = 10 (the schema default) and g = ±1 an edge line dominates the field within about a tenth of
-  the component's size while a unit source elsewhere still shows (see the tests).
+  The edges constrain only the tangential component. With W = 10 (the schema default) and g = ±1 an
+  unopposed edge line is followed to within a few degrees; on a sphere with a unit source and sink
+  at the poles, a zonal line on the equator turns the flow there by 45° (the edges' pull and the
+  flux are comparable) while the caps stay within ~2° of the meridians: both kinds stay visible.
 
 M is PSD (both terms are ``Bᵀ D B`` with ``D ≥ 0``, whatever the signs of ⋆1) and singular on
 surfaces with harmonic 1-forms (genus > 0, several boundary loops): ``REGULARISATION`` × mean(diag M)
@@ -178,9 +180,10 @@ def _multigrid(A: sparse.csr_matrix, points: np.ndarray, spacing: float):
     levels = []
     cell = 3.0 * spacing
     while A.shape[0] > COARSE_SIZE:
-        keys = np.floor((points - points.min(axis=0)) / cell).astype(np.int64)
-        _, aggregate = np.unique(keys, axis=0, return_inverse=True)
-        aggregate = aggregate.ravel()
+        cube = np.floor((points - points.min(axis=0)) / cell).astype(np.int64)
+        size = cube.max(axis=0) + 1
+        _, aggregate = np.unique((cube[:, 0] * size[1] + cube[:, 1]) * size[2] + cube[:, 2],
+                                 return_inverse=True)
         cell *= 3.0
         n_coarse = int(aggregate.max()) + 1
         if n_coarse > 0.8 * A.shape[0]:
@@ -261,7 +264,7 @@ def solve_split(mesh: TriMesh, constraints: FieldConstraints) -> np.ndarray:
         gamma = _grounded_solve(K, r, first[~open_group], centroids, 0.6 * spacing)
         c1 = D * (D1.T @ gamma)
 
-    L = dec.cotangent_laplacian(mesh)
+    L = dec.cotangent_laplacian(mesh, star1)
     groups, n_groups = _graph_groups(L)
     vertex = np.asarray(constraints.vertex, dtype=np.float64)
     mean = np.bincount(groups, weights=vertex, minlength=n_groups) / np.bincount(groups, weights=star0,

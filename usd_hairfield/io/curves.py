@@ -1,4 +1,4 @@
-"""Write a coat as ``UsdGeom.BasisCurves`` and the field as guide arrows (SPEC §5)."""
+"""Write a coat as ``UsdGeom.BasisCurves`` (SPEC §5)."""
 
 from __future__ import annotations
 
@@ -87,33 +87,3 @@ def set_curve_points(curves: UsdGeom.BasisCurves, points: np.ndarray, widths: np
     points = np.ascontiguousarray(points, dtype=np.float32)
     curves.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(points), time)
     curves.GetExtentAttr().Set(curves_extent(points, widths), time)
-
-
-def define_guides(stage: Usd.Stage, path: str, origins: np.ndarray, vectors: np.ndarray,
-                  strength: np.ndarray, width: float) -> UsdGeom.BasisCurves:
-    """Guide arrows of the field: a linear two-point curve per origin, ``purpose = guide``.
-
-    Parameters
-    ----------
-    origins : (g, 3) arrow roots (mesh vertices), scene units.
-    vectors : (g, 3) arrow vectors, scene units.
-    strength : (g,) field strength in [0, 1], shown as colour (blue weak → red strong).
-    width : arrow width, scene units.
-    """
-    points = np.empty((2 * len(origins), 3), dtype=np.float32)
-    points[0::2] = origins
-    points[1::2] = origins + vectors
-    guides = UsdGeom.BasisCurves.Define(stage, path)
-    guides.CreateTypeAttr(UsdGeom.Tokens.linear)
-    guides.CreateWrapAttr(UsdGeom.Tokens.nonperiodic)
-    guides.CreatePurposeAttr(UsdGeom.Tokens.guide)
-    guides.CreateCurveVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(origins), 2, dtype=np.int32)))
-    widths = np.full(len(points), width, dtype=np.float32)
-    guides.CreateWidthsAttr(Vt.FloatArray.FromNumpy(widths))
-    guides.SetWidthsInterpolation(UsdGeom.Tokens.vertex)
-    set_curve_points(guides, points, widths)
-    strength = np.clip(np.asarray(strength, dtype=np.float32), 0.0, 1.0)[:, None]
-    colors = (1.0 - strength) * np.array([0.15, 0.35, 1.0], np.float32) + strength * np.array(
-        [1.0, 0.2, 0.1], np.float32)
-    guides.CreateDisplayColorPrimvar(UsdGeom.Tokens.uniform).Set(Vt.Vec3fArray.FromNumpy(colors))
-    return guides
