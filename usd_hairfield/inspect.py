@@ -79,6 +79,10 @@ def _inspect_mesh(stage: Usd.Stage, prim: Usd.Prim, mm_per_unit: float) -> dict:
             "hairs": int(chosen.sum()), "share": float(chosen.mean()),
             "length_mm": _stats(lengths[chosen]), "root_diameter_um": _stats(widths[chosen])}
     report["regions"] = _regions(prim, faces, mm_per_unit)
+    count_attr = prim.GetAttribute(tokens.COUNT)
+    if count_attr and (count_attr.Get() or 0) > 0:
+        report["note"] = (f"{tokens.COUNT} = {count_attr.Get():,} fixes the total; the asked densities "
+                          f"only set the proportions between regions")
     return report
 
 

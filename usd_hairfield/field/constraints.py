@@ -17,9 +17,11 @@ class FieldConstraints:
     triangle : (m,) float64. Integrated circulation of each triangle: > 0 counter-clockwise about the
         triangle's (right-handed) normal, < 0 clockwise, 0 none. A polygon's value is already split
         over its triangles by area.
-    edge_value : (e,) float64. Wanted tangential component of the field along each edge, oriented
-        tail → head (``TriMesh.edges``); only edges with ``edge_weight > 0`` are constrained.
-    edge_weight : (e,) float64. Weight W of each edge constraint (dimensionless), 0 = unconstrained.
+    edge_value : (e,) float64. Wanted tangential component ``u · t`` of the field along each edge,
+        oriented tail → head (``TriMesh.edges``), measured as if the edge's connected component had
+        unit area; only edges with ``edge_weight > 0`` are constrained.
+    edge_weight : (e,) float64. Weight W of each edge constraint, per unit length of constrained
+        curve (same unit-area units), 0 = unconstrained. See ``field/solve.py``.
     """
 
     vertex: np.ndarray

@@ -1,0 +1,54 @@
+"""Per-stage wall times of one ``usd_hairfield.process`` run, as a whole process.
+
+Run from the repository root: ``python benchmarks/stages.py FILE [HAIR_LAYER]``. Prints one JSON line
+``{"import": s, "read": s, "field": s, "plan": s, "grow": s, "write": s, "save": s, "total": s}``.
+
+The stages are timed by wrapping the very functions ``pipeline.process`` calls, so the numbers are
+those of the real pipeline, not of a copy of it.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+
+START = time.perf_counter()
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from usd_hairfield import pipeline  # noqa: E402
+
+TIMES: dict = defaultdict(float)
+
+
+def _timed(stage: str, function):
+    def wrapper(*args, **kwargs):
+        begin = time.perf_counter()
+        try:
+            return function(*args, **kwargs)
+        finally:
+            TIMES[stage] += time.perf_counter() - begin
+    return wrapper
+
+
+def main(argv: list[str]) -> int:
+    imported = time.perf_counter()
+    for module, name, stage in ((pipeline, "_read_job", "read"), (pipeline, "_solve", "field"),
+                                (pipeline, "plan_coat", "plan"), (pipeline, "grow_chunk", "grow"),
+                                (pipeline.curve_io, "define_curves", "write"),
+                                (pipeline.layers, "save_layers", "save")):
+        setattr(module, name, _timed(stage, getattr(module, name)))
+    pipeline.process(argv[0], argv[1] if len(argv) > 1 else None)
+    end = time.perf_counter()
+    # define_curves authors into the in-memory layer; the points of static coats are part of it.
+    result = {"import": imported - START, **{k: TIMES[k] for k in
+                                             ("read", "field", "plan", "grow", "write", "save")},
+              "total": end - START}
+    print(json.dumps({k: round(v, 4) for k, v in result.items()}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
