@@ -15,6 +15,8 @@ from pxr import Usd, UsdGeom
 
 from .errors import InputError
 from .io.layers import open_input
+from .mesh.geometry import triangle_areas
+from .mesh.topology import build_trimesh
 from .schema import tokens
 
 
@@ -118,9 +120,6 @@ def _face_areas(mesh: UsdGeom.Mesh) -> np.ndarray:
     points = np.asarray(mesh.GetPointsAttr().Get(Usd.TimeCode.EarliestTime()), dtype=np.float64)
     counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get(), dtype=np.int64)
     indices = np.asarray(mesh.GetFaceVertexIndicesAttr().Get(), dtype=np.int64)
-    from .mesh.geometry import triangle_areas
-    from .mesh.topology import build_trimesh
-
     trimesh = build_trimesh(points, counts, indices)
     return np.bincount(trimesh.tri_face, weights=triangle_areas(trimesh), minlength=len(counts))
 
