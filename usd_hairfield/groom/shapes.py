@@ -147,23 +147,21 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
                                                                        / length[:, None])
     # Coordinates in the hair's plane (along the field direction, along the normal) and the
     # fraction of the length travelled, at the end of every segment.
-    ahead = np.cumsum(seg_length * np.cos(elevation), axis=1)[valid].astype(np.float32)
-    up = np.cumsum(seg_length * np.sin(elevation), axis=1)[valid].astype(np.float32)
-    along = (travelled / length[:, None])[valid]
+    ahead = np.cumsum(seg_length * np.cos(elevation), axis=1).astype(np.float32)
+    up = np.cumsum(seg_length * np.sin(elevation), axis=1).astype(np.float32)
+    along = travelled / length[:, None]
 
-    # float32 from here on: offsets of a few mm lose nothing the float32 output would keep.
+    # float32 from here on: offsets of a few mm lose nothing the float32 output would keep. The
+    # points are built on a (hair, point) grid and packed once: cheaper than gathering per point.
     counts = segments + 1
-    first_point = np.cumsum(counts) - counts
-    points = np.empty((int(counts.sum()), 3), dtype=np.float32)
-    tips = np.ones(len(points), dtype=bool)
-    tips[first_point] = False
+    point_valid = np.concatenate([np.ones((h, 1), dtype=bool), valid], axis=1)
+    grid = np.empty((h, point_valid.shape[1], 3), dtype=np.float32)
     root32 = root.astype(np.float32)
-    points[first_point] = root32
-    of = np.repeat(np.arange(h), segments)
-    points[tips] = (root32[of] + ahead[:, None] * direction.astype(np.float32)[of]
-                    + up[:, None] * normal.astype(np.float32)[of])
-    taper = np.ones(len(points), dtype=np.float32)
-    taper[tips] = 1.0 - table.tip_taper[type_id][of] * along ** 2
-    owner = np.repeat(np.arange(h), counts)
-    widths = np.maximum(diameter[owner] * taper, np.minimum(diameter, table.min_width)[owner])
-    return points, counts.astype(np.int32), widths.astype(np.float32)
+    grid[:, 0] = root32
+    grid[:, 1:] = (root32[:, None] + ahead[..., None] * direction.astype(np.float32)[:, None]
+                   + up[..., None] * normal.astype(np.float32)[:, None])
+    taper = np.ones(point_valid.shape, dtype=np.float32)
+    taper[:, 1:] = 1.0 - table.tip_taper[type_id][:, None] * along ** 2
+    widths = np.maximum(diameter[:, None] * taper, np.minimum(diameter, table.min_width)[:, None])
+    return (grid[point_valid], counts.astype(np.int32),
+            widths[point_valid].astype(np.float32))
