@@ -158,7 +158,7 @@ def test_a_mesh_without_constraints_warns_and_falls_back_to_combing_down(tmp_pat
     stage.GetRootLayer().Save()
     assert main(["process", str(tmp_path / "flat.usda")]) == 0
     err = capsys.readouterr().err
-    assert "/Grid" in err and "no constraints" in err and "WARNING" in err
+    assert "/Grid" in err and "no constraints" in err and "usdhair: warning: " in err
     data = read_curves(tmp_path / "flat.groomed.usda", "/Grid_hair/curves")
     directions = data["hairfield:rootDirection"].astype(float)
     # down (−Y world) in the grid's local space, projected onto the grid (normal +Y local)

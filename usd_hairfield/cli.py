@@ -163,11 +163,19 @@ COMMANDS = {"process": _process, "validate": _validate, "inspect": _inspect, "pr
 def _configure_logging(*, quiet: bool, debug: bool) -> None:
     level = logging.DEBUG if debug else logging.WARNING if quiet else logging.INFO
     handler = logging.StreamHandler(sys.stderr)
-    handler.setFormatter(logging.Formatter("usdhair: %(levelname)s: %(message)s"))
+    handler.setFormatter(_Formatter())
     logger = logging.getLogger("usd_hairfield")
     logger.handlers[:] = [handler]
     logger.setLevel(level)
     logger.propagate = False
+
+
+class _Formatter(logging.Formatter):
+    """``usdhair: message`` for information, ``usdhair: warning: message`` for the rest."""
+
+    def format(self, record: logging.LogRecord) -> str:
+        level = "" if record.levelno == logging.INFO else f"{record.levelname.lower()}: "
+        return f"usdhair: {level}{record.getMessage()}"
 
 
 def run() -> None:

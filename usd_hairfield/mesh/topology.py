@@ -174,8 +174,11 @@ def build_trimesh(points, face_vertex_counts, face_vertex_indices, *, left_hande
                 | (triangles[:, 2] == triangles[:, 0]))
     keep = ~repeated
     if keep.any():
-        key = np.sort(triangles, axis=1)
-        _, first = np.unique(key[keep], axis=0, return_index=True)
+        corners = np.sort(triangles[keep], axis=1)
+        # One int64 key per triangle (a row-wise unique sorts slowly): number the (a, b) pairs, then
+        # key on (pair, c), which fits in int64 for any mesh that fits in memory.
+        _, pair = np.unique(corners[:, 0] * n + corners[:, 1], return_inverse=True)
+        _, first = np.unique(pair.ravel() * n + corners[:, 2], return_index=True)
         unique_mask = np.zeros(int(keep.sum()), dtype=bool)
         unique_mask[first] = True
         keep[np.flatnonzero(keep)] = unique_mask
