@@ -55,6 +55,8 @@ Methods
 
 from __future__ import annotations
 
+import logging
+
 import numpy as np
 from scipy import sparse
 from scipy.linalg import lu_factor, lu_solve
@@ -165,8 +167,9 @@ def _grounded_solve(A: sparse.csr_matrix, rhs: np.ndarray, ground: np.ndarray, p
     shift[ground] = scale
     A = (A + sparse.diags(shift)).tocsr()
     precondition = _multigrid(A, points, spacing)
-    x, _ = cg(A, rhs, rtol=CG_RTOL, maxiter=MAX_CG_ITERATIONS,
-              M=LinearOperator(A.shape, matvec=precondition, dtype=np.float64))
+    x, info = cg(A, rhs, rtol=CG_RTOL, maxiter=MAX_CG_ITERATIONS,
+                 M=LinearOperator(A.shape, matvec=precondition, dtype=np.float64))
+    _warn_unconverged(info)
     return x
 
 
@@ -279,9 +282,18 @@ def solve_cg(mesh: TriMesh, constraints: FieldConstraints) -> np.ndarray:
     A, rhs = equation1(mesh, constraints)
     diagonal = A.diagonal()
     jacobi = LinearOperator(A.shape, matvec=lambda x: x / diagonal, dtype=np.float64)
-    x, _ = cg(A, rhs, x0=solve_split(mesh, constraints), rtol=CG_RTOL, maxiter=MAX_CG_ITERATIONS,
-              M=jacobi)
+    x, info = cg(A, rhs, x0=solve_split(mesh, constraints), rtol=CG_RTOL, maxiter=MAX_CG_ITERATIONS,
+                 M=jacobi)
+    _warn_unconverged(info)
     return x
+
+
+def _warn_unconverged(info: int) -> None:
+    """CG's result is finite even when it stops early; say so rather than pass it on silently."""
+    if info > 0:
+        logging.getLogger("usd_hairfield").warning(
+            "the field solve stopped after %d conjugate-gradient iterations short of its tolerance; "
+            "the hair directions are approximate", info)
 
 
 def solve_one_form(mesh: TriMesh, constraints: FieldConstraints, *, method: str = "auto"
