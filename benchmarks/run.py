@@ -79,7 +79,7 @@ def coat_size(hair_layer: Path) -> tuple[int, int]:
     """``(curves, points)`` of a hair layer, read in a child so this process never imports pxr."""
     code = ("import sys; from pxr import Usd, UsdGeom\n"
             "s = Usd.Stage.Open(sys.argv[1]); h = p = 0\n"
-            "for prim in s.Traverse():\n"
+            "for prim in s.TraverseAll():\n"
             "    c = UsdGeom.BasisCurves(prim)\n"
             "    if c and prim.GetName().startswith('curves'):\n"
             "        h += len(c.GetCurveVertexCountsAttr().Get()); p += len(c.GetPointsAttr().Get())\n"
@@ -117,24 +117,21 @@ def bench_mouse(report, args, work: Path) -> None:
     """The mouse coat beside the floor and (when bpy is there) Blender, interleaved."""
     repeat = 3 if args.quick else max(5, args.repeat)
     out = work / "mouse.hair.usdc"
-    hairs, points = None, None
-    times: dict = {"usdhair": [], "floor": [], "blender": []}
-    peaks: dict = {k: 0 for k in times}
-    blender = args.blender_python if "blender" in args.only_set else None
-    for i in range(repeat):
-        commands = {"usdhair": usdhair("process", MOUSE, "-o", out)}
-        if hairs is not None:
-            commands["floor"] = [sys.executable, str(BENCH / "floor.py"), str(hairs), str(points),
-                                 str(work / "floor.usdc")]
-        if blender:
-            commands["blender"] = [blender, str(BENCH / "blender_hair.py"), str(MOUSE), str(MOUSE_HAIRS),
-                                   str(work / "blender.usdc")]
+    measured(usdhair("process", MOUSE, "-o", out))          # warm-up, and the coat's sizes
+    hairs, points = coat_size(out)
+    commands = {"usdhair": usdhair("process", MOUSE, "-o", out),
+                "floor": [sys.executable, str(BENCH / "floor.py"), str(hairs), str(points),
+                          str(work / "floor.usdc")]}
+    if "blender" in args.only_set:
+        commands["blender"] = [args.blender_python, str(BENCH / "blender_hair.py"), str(MOUSE),
+                               str(MOUSE_HAIRS), str(work / "blender.usdc")]
+    times: dict = {name: [] for name in commands}
+    peaks: dict = {name: 0 for name in commands}
+    for _ in range(repeat):
         for name, command in commands.items():
             wall, peak, _ = measured(command)
             times[name].append(wall)
             peaks[name] = max(peaks[name], peak)
-        if hairs is None:
-            hairs, points = coat_size(out)
     mine = statistics.median(times["usdhair"])
     report.line(f"Mouse coat ({hairs:,} hairs, {points:,} points), {repeat} interleaved runs each, "
                 "whole processes:")
@@ -142,15 +139,13 @@ def bench_mouse(report, args, work: Path) -> None:
     report.line("| process | median (s) | runs (s) | peak RSS (MiB) | usdhair ÷ this |")
     report.line("|---|---:|---|---:|---:|")
     for name, runs in times.items():
-        if runs:
-            med = statistics.median(runs)
-            report.line(f"| {name} | {med:.2f} | {', '.join(f'{r:.2f}' for r in runs)} | "
-                        f"{peaks[name] / 2**20:.0f} | {mine / med:.2f} |")
-    if times["blender"]:
+        med = statistics.median(runs)
+        report.line(f"| {name} | {med:.2f} | {', '.join(f'{r:.2f}' for r in runs)} | "
+                    f"{peaks[name] / 2**20:.0f} | {mine / med:.2f} |")
+    if "blender" in times:
         report.line(f"\nBlender ÷ usdhair = {statistics.median(times['blender']) / mine:.2f} "
                     "(target ≥ 2)")
-    if times["floor"]:
-        report.line(f"usdhair ÷ floor = {mine / statistics.median(times['floor']):.2f} (target ≤ 4)")
+    report.line(f"usdhair ÷ floor = {mine / statistics.median(times['floor']):.2f} (target ≤ 4)")
 
 
 def bench_hairs(report, args, work: Path) -> None:
