@@ -228,3 +228,13 @@ def test_a_painted_density_map_thins_the_coat(tmp_path):
     assert np.count_nonzero(x > 2.0) > 3 * np.count_nonzero((x > 1.0) & (x < 2.0))
     # 1 hair/mm² on the 20 mm × 40 mm at full density, plus half of the 10 mm ramp column
     assert abs(len(x) - (800 + 200)) < 0.05 * 1000
+
+
+def test_mip_mapped_tx_beside_the_map(tmp_path):
+    import OpenImageIO as oiio
+
+    source = uv_grid_asset(tmp_path / "grid.usda")
+    usd_hairfield.process(source, bake_maps=True, make_tx=True, map_format="png")
+    tx = tmp_path / "textures" / "Grid_direction.tx"
+    assert tx.is_file() and (tmp_path / "textures" / "Grid_direction.png").is_file()
+    assert oiio.ImageBuf(str(tx)).nmiplevels == 7  # 64 × 64 down to 1 × 1

@@ -31,6 +31,8 @@ def build_parser() -> argparse.ArgumentParser:
                               "the groomed layer is written beside it")
     process.add_argument("--bake-maps", action="store_true", help="bake direction maps (needs primvars:st)")
     process.add_argument("--map-format", choices=("exr", "png", "tif"), default="exr")
+    process.add_argument("--make-tx", action="store_true",
+                         help="also write mip-mapped .tx textures of the maps (OpenImageIO make_texture)")
     process.add_argument("--method", choices=("field", "wind"), default="field",
                          help="field: the paper's method; wind: its control experiment")
     process.add_argument("--wind", metavar="X,Y,Z", type=_vector,
@@ -92,6 +94,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--jobs must be at least 1")
     if getattr(args, "wind", None) and args.method != "wind":
         parser.error("--wind needs --method wind")
+    if getattr(args, "make_tx", False) and not args.bake_maps:
+        parser.error("--make-tx needs --bake-maps")
     _configure_logging(quiet=getattr(args, "quiet", False), debug=args.debug)
     from .errors import HairFieldError
 
@@ -111,6 +115,7 @@ def _process(args) -> int:
     from .pipeline import process
 
     result = process(args.input, args.output, bake_maps=args.bake_maps, map_format=args.map_format,
+                     make_tx=args.make_tx,
                      method=args.method, max_hairs=args.max_hairs, rest_frame=args.rest_frame,
                      wind_direction=args.wind, jobs=args.jobs, progress=not args.quiet)
     log = logging.getLogger("usd_hairfield")

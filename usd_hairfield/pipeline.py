@@ -20,14 +20,13 @@ from .field.interpolate import TangentField, solve_field
 from .groom.coat import grow_chunk, plan_coat
 from .groom.request import CoatRequest, DensityPrimvar, Region
 from .io import curves as curve_io
-from .io import layers, maps
-from .io.density_map import read_density_map
+from .io import layers
 from .io.guides import define_guides, field_guides
 from .mesh.constraints import field_constraints
 from .mesh.frames import follow_skin, skin_frames
 from .mesh.geometry import normalize_rows, vertex_normals
-from .progress import Progress
 from .mesh.read import MeshInput, find_groomed_meshes, read_mesh_input, read_points
+from .progress import Progress
 from .schema import tokens
 
 log = logging.getLogger("usd_hairfield")
@@ -73,6 +72,7 @@ class ProcessOptions:
     bake_maps : bake direction maps for every mesh with ``primvars:st`` (else only where
         ``hairfield:bakeDirectionMap`` is on).
     map_format : ``exr``, ``png`` or ``tif``.
+    make_tx : also write a mip-mapped ``.tx`` of every direction map (OpenImageIO's make_texture).
     method : ``field`` (the paper's method) or ``wind`` (its control experiment).
     max_hairs : refuse coats above this many hairs per mesh.
     rest_frame : time code of the rest pose for deforming meshes.
@@ -83,6 +83,7 @@ class ProcessOptions:
 
     bake_maps: bool = False
     map_format: str = "exr"
+    make_tx: bool = False
     method: str = "field"
     max_hairs: int | None = None
     rest_frame: float | None = None
@@ -114,6 +115,7 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
     input_path = Path(input_path)
     hair_path, groomed_path = layers.output_paths(input_path, hair_layer)
     input_layer = layers.open_input(input_path)
+    layers.check_writable(hair_path)
     stage, hair = layers.authoring_stage(input_layer)
     written_maps: list[Path] = []
     try:
@@ -267,6 +269,8 @@ def _painted_scale(source: MeshInput) -> np.ndarray:
     m = len(source.mesh.triangles)
     corners = np.repeat(np.arange(m), 3)
     weights = np.tile(np.eye(3), (m, 1))
+    from .io.density_map import read_density_map  # OpenImageIO loads only when a map is used
+
     return read_density_map(source.density_map, source.st, corners, weights).reshape(m, 3)
 
 
@@ -297,14 +301,13 @@ def _write_mesh(stage: Usd.Stage, job: _MeshJob, tangent_field, plan, warnings: 
     prim.CreateRelationship(tokens.OUTPUT, custom=False).SetTargets([xform_path])
     direction_map = None
     if opts.bake_maps or source.params.bake_direction_map:
-        direction_map = _bake_map(prim, source, tangent_field, opts.map_format, hair_path, warnings,
-                                  written_maps)
+        direction_map = _bake_map(prim, source, tangent_field, opts, hair_path, warnings, written_maps)
     return MeshResult(job.prim_path, str(xform_path), int(plan.n_hairs), hairs_per_type,
                       tuple(warnings), direction_map)
 
 
-def _bake_map(prim, source: MeshInput, tangent_field, map_format, hair_path: Path, warnings,
-              written_maps: list) -> str | None:
+def _bake_map(prim, source: MeshInput, tangent_field, opts: ProcessOptions, hair_path: Path,
+              warnings, written_maps: list) -> str | None:
     """Bake the mesh's direction map under ``textures/`` beside the hair layer; author its asset."""
     why_not = None
     if source.st is None:
@@ -316,14 +319,16 @@ def _bake_map(prim, source: MeshInput, tangent_field, map_format, hair_path: Pat
         log.warning(message)
         warnings.append(message)
         return None
-    relative = f"{MAPS_FOLDER}/{maps.direction_map_name(source.prim_path, map_format)}"
+    from .io import maps  # OpenImageIO loads only when a map is baked
+
+    relative = f"{MAPS_FOLDER}/{maps.direction_map_name(source.prim_path, opts.map_format)}"
     target = hair_path.parent / relative
-    existed = target.exists()
+    tx = target.with_suffix(".tx")
+    existed = {path: path.exists() for path in (target, tx)}
     written = maps.bake_direction_map(source.mesh, source.st, tangent_field, target,
                                       resolution=source.params.direction_map_resolution,
-                                      file_format=map_format)
-    if not existed:
-        written_maps.append(written)
+                                      file_format=opts.map_format, make_tx=opts.make_tx)
+    written_maps.extend(path for path, was in existed.items() if not was and path.exists())
     prim.CreateAttribute(tokens.DIRECTION_MAP, Sdf.ValueTypeNames.Asset, custom=False).Set(
         Sdf.AssetPath(f"./{relative}"))
     return str(written)

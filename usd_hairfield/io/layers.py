@@ -41,6 +41,15 @@ def output_paths(input_path: str | os.PathLike, hair_layer: str | os.PathLike | 
     return hair, groomed
 
 
+def check_writable(path: Path) -> None:
+    """Refuse at once, before any work, an output whose folder cannot be created or written."""
+    folder = Path(path).resolve().parent
+    while not folder.exists():
+        folder = folder.parent
+    if not folder.is_dir() or not os.access(folder, os.W_OK | os.X_OK):
+        raise OutputError(f"cannot write here: {folder} is not a writable folder", file=str(path))
+
+
 def open_input(path: str | os.PathLike) -> Sdf.Layer:
     """Open the input layer; it is only ever read (all edits go to layers this package owns)."""
     path = Path(path)
