@@ -66,7 +66,7 @@ def test_bad_usage_exits_2():
         main(["process"])
     assert exit_info.value.code == 2
     with pytest.raises(SystemExit) as exit_info:
-        main(["process", "x.usda", "--jobs", "0"])
+        main(["process", "x.usda", "--jobs", "-1"])
     assert exit_info.value.code == 2
 
 

@@ -161,6 +161,16 @@ def test_jobs_and_chunks_do_not_change_a_single_byte(tmp_path, monkeypatch):
     assert again.hair_layer.read_bytes() == two.hair_layer.read_bytes()
 
 
+def test_one_large_chunk_grown_in_pieces_by_two_workers_is_the_same(tmp_path, monkeypatch):
+    import usd_hairfield.pipeline as pipeline
+
+    source = sphere_asset(tmp_path / "ball.usda", count=6000)
+    monkeypatch.setattr(pipeline, "MIN_PARALLEL_HAIRS", 1000)
+    one = usd_hairfield.process(source, tmp_path / "one" / "ball.hair.usdc", jobs=1)
+    two = usd_hairfield.process(source, tmp_path / "two" / "ball.hair.usdc", jobs=2)
+    assert one.hair_layer.read_bytes() == two.hair_layer.read_bytes()
+
+
 def uv_grid_asset(path, *, with_st=True):
     """A 4 × 4 quad grid in z = 0 with vertex ``st`` = (x, y) / 4 and an edge constraint along +x."""
     xs, ys = np.meshgrid(np.arange(5.0), np.arange(5.0), indexing="xy")

@@ -40,8 +40,9 @@ def build_parser() -> argparse.ArgumentParser:
     process.add_argument("--rest-frame", type=float, metavar="TIME",
                          help="time code of the rest pose of deforming meshes (default: first sample)")
     process.add_argument("--max-hairs", type=int, metavar="N", help="refuse coats above N hairs per mesh")
-    process.add_argument("--jobs", "-j", type=int, default=1, metavar="N",
-                         help="worker processes (the output does not depend on it)")
+    process.add_argument("--jobs", "-j", type=int, default=0, metavar="N",
+                         help="worker processes; 0 (default) = one per core, at most 4 "
+                              "(the output does not depend on it)")
     process.add_argument("--quiet", "-q", action="store_true", help="no progress or informational lines")
 
     validate = commands.add_parser("validate", help="check a file for problems (exit 1 on errors)")
@@ -90,8 +91,8 @@ def _size(text: str):
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    if getattr(args, "jobs", 1) < 1:
-        parser.error("--jobs must be at least 1")
+    if getattr(args, "jobs", 0) < 0:
+        parser.error("--jobs must be 0 (one per core) or more")
     if getattr(args, "wind", None) and args.method != "wind":
         parser.error("--wind needs --method wind")
     if getattr(args, "make_tx", False) and not args.bake_maps:

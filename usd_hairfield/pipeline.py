@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import os
 from dataclasses import dataclass, field
@@ -33,6 +34,10 @@ log = logging.getLogger("usd_hairfield")
 
 #: Coats above this many hairs are split into curves_0000, curves_0001, … (SPEC §5), grown one by one.
 CHUNK_HAIRS = 1_000_000
+#: ``--jobs 0`` (the default) uses one process per core, at most this many.
+MAX_AUTO_JOBS = 4
+#: Coats below this many hairs grow in the main process: forking would cost more than it saves.
+MIN_PARALLEL_HAIRS = 50_000
 #: Direction maps go to this folder beside the hair layer (SPEC §5).
 MAPS_FOLDER = "textures"
 
@@ -77,7 +82,8 @@ class ProcessOptions:
     max_hairs : refuse coats above this many hairs per mesh.
     rest_frame : time code of the rest pose for deforming meshes.
     wind_direction : world-space direction of the ``wind`` method (default: down, −upAxis).
-    jobs : worker processes for the fields and the hair chunks; the output is the same for any value.
+    jobs : worker processes for the fields and the hair (0 = one per core, at most
+        :data:`MAX_AUTO_JOBS`); the output is the same for any value.
     progress : show a progress display on a terminal.
     """
 
@@ -88,7 +94,7 @@ class ProcessOptions:
     max_hairs: int | None = None
     rest_frame: float | None = None
     wind_direction: tuple | None = None
-    jobs: int = 1
+    jobs: int = 0
     progress: bool = False
 
 
@@ -110,8 +116,9 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
     opts = ProcessOptions(**options)
     if opts.method not in ("field", "wind"):
         raise InputError(f"unknown method {opts.method!r} (use 'field' or 'wind')")
-    if opts.jobs < 1:
-        raise InputError(f"jobs must be at least 1 (got {opts.jobs})")
+    if opts.jobs < 0:
+        raise InputError(f"jobs must be 0 (one per core) or more (got {opts.jobs})")
+    jobs = opts.jobs or min(os.cpu_count() or 1, MAX_AUTO_JOBS)
     input_path = Path(input_path)
     hair_path, groomed_path = layers.output_paths(input_path, hair_layer)
     input_layer = layers.open_input(input_path)
@@ -119,16 +126,16 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
     stage, hair = layers.authoring_stage(input_layer)
     written_maps: list[Path] = []
     try:
-        jobs = [_read_job(prim, opts) for prim in _groomable(stage, input_path)]
-        computed = parallel_map(_compute, jobs, opts.jobs)
+        mesh_jobs = [_read_job(prim, opts) for prim in _groomable(stage, input_path)]
+        computed = parallel_map(_compute, mesh_jobs, jobs)
         results = []
-        with Progress(sum(job.request_hairs for job in jobs) or 1, "usdhair: grooming",
+        with Progress(sum(job.request_hairs for job in mesh_jobs) or 1, "usdhair: grooming",
                       enabled=opts.progress) as bar:
-            for job, (tangent_field, plan, warnings) in zip(jobs, computed):
+            for job, (tangent_field, plan, warnings) in zip(mesh_jobs, computed):
                 for message in warnings:
                     log.warning(message)
                 results.append(_write_mesh(stage, job, tangent_field, plan, list(warnings), opts,
-                                           hair_path, written_maps, bar))
+                                           jobs, hair_path, written_maps, bar))
         layers.save_layers(hair, input_path, hair_path, groomed_path)
     except BaseException as exc:
         for written in written_maps:  # an error leaves no new file behind
@@ -213,20 +220,41 @@ def _grow_shared_chunk(bounds: tuple[int, int]):
 
 
 def grow_chunks(mesh, tangent_field, plan, ranges: list[tuple[int, int]], jobs: int):
-    """Yield the coat chunk of every ``(start, stop)`` range, in order, grown in ``jobs`` processes."""
+    """Yield the coat chunk of every ``(start, stop)`` range, in order, grown in ``jobs`` processes.
+
+    A single large range is cut into ``jobs`` pieces grown side by side and joined: a hair's curve
+    depends only on the plan and its index, so the bytes are the same as grown in one piece.
+    """
     global _SHARED_CHUNK_INPUT
-    if jobs <= 1 or len(ranges) <= 1:
+    hairs = sum(stop - start for start, stop in ranges)
+    if jobs <= 1 or hairs < MIN_PARALLEL_HAIRS:
         for start, stop in ranges:
             yield grow_chunk(mesh, tangent_field, plan, start, stop)
         return
     import multiprocessing
 
+    if len(ranges) == 1:
+        start, stop = ranges[0]
+        cuts = np.linspace(start, stop, jobs + 1).astype(np.int64)
+        pieces = [(int(a), int(b)) for a, b in zip(cuts[:-1], cuts[1:])]
     _SHARED_CHUNK_INPUT = (mesh, tangent_field, plan)  # inherited by the forked workers
     try:
-        with multiprocessing.get_context("fork").Pool(min(jobs, len(ranges))) as pool:
-            yield from pool.imap(_grow_shared_chunk, ranges)
+        with multiprocessing.get_context("fork").Pool(min(jobs, max(len(ranges), 2))) as pool:
+            if len(ranges) == 1:
+                yield join_coats(pool.map(_grow_shared_chunk, pieces))
+            else:
+                yield from pool.imap(_grow_shared_chunk, ranges)
     finally:
         _SHARED_CHUNK_INPUT = None
+
+
+def join_coats(coats: list):
+    """One coat of consecutive chunks of the same plan."""
+    first = coats[0]
+    shared = ("type_names", "type_colors", "region_names")
+    return type(first)(**{f.name: getattr(first, f.name) if f.name in shared else
+                          np.concatenate([getattr(c, f.name) for c in coats])
+                          for f in dataclasses.fields(first)})
 
 
 def _skip_instance(prim: Usd.Prim) -> None:
@@ -275,7 +303,8 @@ def _painted_scale(source: MeshInput) -> np.ndarray:
 
 
 def _write_mesh(stage: Usd.Stage, job: _MeshJob, tangent_field, plan, warnings: list,
-                opts: ProcessOptions, hair_path: Path, written_maps: list, bar: Progress) -> MeshResult:
+                opts: ProcessOptions, jobs: int, hair_path: Path, written_maps: list,
+                bar: Progress) -> MeshResult:
     """Author one mesh's hair Xform, curves (chunk by chunk), guides, output relationship and map."""
     prim = stage.GetPrimAtPath(job.prim_path)
     source = job.source
@@ -285,7 +314,7 @@ def _write_mesh(stage: Usd.Stage, job: _MeshJob, tangent_field, plan, warnings: 
     hair_xform = UsdGeom.Xform.Define(stage, xform_path)
     layers.copy_local_transform(UsdGeom.Xformable(prim), hair_xform)
     ranges = chunk_ranges(plan.n_hairs)
-    chunks = grow_chunks(source.mesh, tangent_field, plan, [(a, b) for _, a, b in ranges], opts.jobs)
+    chunks = grow_chunks(source.mesh, tangent_field, plan, [(a, b) for _, a, b in ranges], jobs)
     for (name, start, stop), coat in zip(ranges, chunks):
         curves = curve_io.define_curves(stage, str(xform_path.AppendChild(name)), coat, source.mesh,
                                         st=source.st, animated=bool(poses))

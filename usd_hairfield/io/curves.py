@@ -60,7 +60,7 @@ def define_curves(stage: Usd.Stage, path: str, coat, mesh: TriMesh, *, st: np.nd
     primvars = UsdGeom.PrimvarsAPI(curves)
     names = np.asarray(coat.type_names, dtype=object)
     _uniform_primvar(primvars, tokens.HAIR_TYPE, Sdf.ValueTypeNames.TokenArray,
-                     Vt.TokenArray(list(names[coat.type_id])))
+                     Vt.TokenArray(names[coat.type_id].tolist()))
     _uniform_primvar(primvars, tokens.HAIR_TYPE_ID, Sdf.ValueTypeNames.IntArray,
                      Vt.IntArray.FromNumpy(coat.type_id.astype(np.int32)))
     face, corners, weights = root_binding(mesh, coat.root_triangle, coat.root_barycentric)
