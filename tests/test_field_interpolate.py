@@ -70,6 +70,8 @@ def test_directions_are_unit_tangent_and_follow_the_smooth_normal():
     assert np.degrees(np.arccos(np.einsum("hi,hi->h", normals, radial).min())) < 3.0
     corners = field.normals(mesh, np.arange(len(mesh.triangles)), np.tile([1.0, 0.0, 0.0], (len(mesh.triangles), 1)))
     np.testing.assert_allclose(corners, geometry.vertex_normals(mesh)[mesh.triangles[:, 0]], atol=1e-15)
+    # Normals handed in are used as they are: the same bytes as computing them inside.
+    assert field.directions(mesh, triangle, barycentric, normals=normals).tobytes() == directions.tobytes()
 
 
 def test_a_vanishing_blend_uses_the_whitney_vector_at_the_point():
@@ -110,3 +112,5 @@ def test_bad_inputs_are_clear_errors():
     field = interpolate_field(mesh, np.zeros(mesh.n_edges), (0,))
     with pytest.raises(InputError, match="barycentric"):
         field.directions(mesh, np.array([0, 1]), np.array([[1.0, 0.0, 0.0]]))
+    with pytest.raises(InputError, match="normals of shape"):
+        field.directions(mesh, np.array([0]), np.array([[1.0, 0.0, 0.0]]), normals=np.zeros((2, 3)))

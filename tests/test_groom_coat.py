@@ -21,8 +21,8 @@ class AxisField:
     def normals(self, mesh, tri, bary):
         return normalize_rows(np.einsum("ij,ijk->ik", bary, self.vertex_normals[mesh.triangles[tri]]))
 
-    def directions(self, mesh, tri, bary):
-        n = self.normals(mesh, tri, bary)
+    def directions(self, mesh, tri, bary, normals=None):
+        n = self.normals(mesh, tri, bary) if normals is None else normals
         return normalize_rows(self.axis - (n @ self.axis)[:, None] * n)
 
 

@@ -34,7 +34,7 @@ def test_blue_noise_is_even_and_white_noise_is_not():
     tri, bary = roots.blue_noise_roots(density, 6320, np.random.default_rng(0))
     p = positions(mesh, tri, bary)
     cv, d = nearest_cv(p, interior(p))
-    assert len(tri) == 6320 and cv < 0.25
+    assert len(tri) == 6320 and cv < 0.28                # 0.24 with 1.5 candidates per root
     assert d.min() > 0.4 / np.sqrt(63.2)                 # no two follicles almost on top of each other
     tri, bary = roots.white_noise_roots(density, 6320, np.random.default_rng(0))
     p = positions(mesh, tri, bary)
@@ -72,3 +72,55 @@ def test_allocation_helpers():
     counts = spread(450, np.ones(6400), np.random.default_rng(0))
     assert counts.sum() == 450 and set(counts) <= {0, 1}
     assert counts[:3200].sum() == pytest.approx(225, abs=1)   # not heaped on the first triangles
+
+
+def test_greedy_disks_is_sequential_dart_throwing():
+    # Known answer: throw the darts one by one in priority order, keeping each that is at least the
+    # mean of the two radii away from every dart kept so far.
+    rng = np.random.default_rng(3)
+    pos = np.c_[rng.random((400, 2)) * 10.0, np.zeros(400)]
+    radius = rng.uniform(0.4, 1.0, 400)
+    priority = rng.permutation(400)
+    expected = np.zeros(400, dtype=bool)
+    for i in np.argsort(priority):
+        d = np.linalg.norm(pos[expected] - pos[i], axis=1)
+        expected[i] = np.all(d >= 0.5 * (radius[expected] + radius[i]))
+    np.testing.assert_array_equal(roots._greedy_disks(pos, radius, priority), expected)
+
+
+def test_threaded_pair_search_finds_every_pair_once(monkeypatch):
+    rng = np.random.default_rng(4)
+    pos = rng.random((3000, 3)) * [20.0, 5.0, 1.0]
+    expected = cKDTree(pos).query_pairs(0.3, output_type="ndarray")
+    monkeypatch.setattr(roots, "_SPLIT_POINTS", 100)
+    for threads in (1, 2, 3):
+        monkeypatch.setattr(roots, "SEARCH_THREADS", threads)
+        a, b = roots._pairs(pos, 0.3)
+        found = np.sort(np.c_[a, b], axis=1)
+        assert len(found) == len(expected)
+        np.testing.assert_array_equal(np.unique(found, axis=0), np.unique(expected, axis=0))
+
+
+def test_seam_sees_every_placed_root_within_the_margin():
+    rng = np.random.default_rng(5)
+    placed = [rng.random((2000, 3)) * [10.0, 10.0, 0.1] for _ in range(2)]
+    radius = [np.full(2000, 0.2), np.full(2000, 0.3)]
+    block = rng.random((500, 3)) * [3.0, 3.0, 0.1] + [6.0, 2.0, 0.0]
+    near_pos, near_radius = roots._near(placed, radius, block, 0.5)
+    everything = np.concatenate(placed)
+    within = cKDTree(block).query(everything, distance_upper_bound=0.5)[0] < 0.5
+    chosen = {tuple(p) for p in near_pos}
+    assert within.sum() > 50 and all(tuple(p) in chosen for p in everything[within])
+    assert len(near_pos) < 0.5 * len(everything)          # a shell around the block, not the box
+    assert len(near_radius) == len(near_pos)
+
+
+def test_roots_are_deterministic_and_independent_of_threads(monkeypatch):
+    mesh, density = plane_density()
+    monkeypatch.setattr(roots, "_SPLIT_POINTS", 1000)
+    runs = []
+    for threads in (2, 1, 2):
+        monkeypatch.setattr(roots, "SEARCH_THREADS", threads)
+        tri, bary = roots.blue_noise_roots(density, 6320, np.random.default_rng(7))
+        runs.append(tri.tobytes() + bary.tobytes())
+    assert runs[0] == runs[1] == runs[2]

@@ -7,6 +7,7 @@ from meshes import grid_plane
 from usd_hairfield.errors import ConstraintError
 from usd_hairfield.groom import CoatRequest, Region, grow_coat, plan_coat, resolve_types
 from usd_hairfield.groom.coat import allocate_types
+from test_groom_coat import AxisField
 from test_groom_density import FlatField
 
 
@@ -42,7 +43,7 @@ def test_overrides_change_a_type_and_add_one_limited_to_a_region():
         "guard": {"lengthMean": 20.0, "lengthStdDev": 0.0, "color": (1.0, 0.0, 1.0)},
         "zigzag": {"bends": 6},
         "spike": {"fraction": 0.5, "lengthMean": 3.0, "diameterMean": 100.0, "regions": "tail"}})
-    coat = grow_coat(mesh, FlatField(), request)
+    coat = grow_coat(mesh, AxisField(mesh, axis=(1.0, 0.0, 0.0)), request)
     assert coat.type_names[-1] == "spike"
     spike = coat.type_id == coat.type_names.index("spike")
     assert spike.sum() == round(0.5 * (coat.region_id == 0).sum())
@@ -63,7 +64,8 @@ def test_grass_has_its_own_types():
     assert {t.name for t in types} == {"blade", "fine", "stem"}
     assert sum(t.fraction for t in types) == pytest.approx(1.0)
     mesh = grid_plane(4, 4, 1.0)                          # 1 m² in scene metres
-    coat = grow_coat(mesh, FlatField(), CoatRequest(preset="grass", mm_per_unit=1000.0, lift_angle=70.0))
+    request = CoatRequest(preset="grass", mm_per_unit=1000.0, lift_angle=70.0)
+    coat = grow_coat(mesh, AxisField(mesh, axis=(1.0, 0.0, 0.0)), request)
     assert coat.n_hairs == 30000
     assert set(coat.type_names) == {"blade", "fine", "stem"}
     assert coat.widths.max() < 0.01                       # blades a few mm wide, in metres

@@ -96,7 +96,7 @@ def tangent_fallback(normals: np.ndarray, fallback: np.ndarray) -> np.ndarray:
     second[np.argmin(np.abs(fallback))] = 1.0
     first = fallback - np.einsum("hi,i->h", normals, fallback)[:, None] * normals
     other = second - np.einsum("hi,i->h", normals, second)[:, None] * normals
-    use_first = np.linalg.norm(first, axis=1, keepdims=True) > FALLBACK_TANGENT_MIN
+    use_first = geometry.row_norms(first)[:, None] > FALLBACK_TANGENT_MIN
     return geometry.normalize_rows(np.where(use_first, first, other))
 
 
@@ -126,15 +126,17 @@ class TangentField:
 
     def normals(self, mesh: TriMesh, triangle: np.ndarray, barycentric: np.ndarray) -> np.ndarray:
         """(h, 3) unit smooth normals at points ``barycentric`` (h, 3) of triangles ``triangle`` (h,)."""
-        triangle = np.asarray(triangle, dtype=np.int64)
-        blend = np.einsum("hk,hki->hi", barycentric, self.vertex_normals[mesh.triangles[triangle]])
-        corners = mesh.points[mesh.triangles[triangle]]
-        flat = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
-        length = np.linalg.norm(blend, axis=1, keepdims=True)
+        corners = mesh.triangles[np.asarray(triangle, dtype=np.int64)]
+        blend = np.einsum("hk,hki->hi", barycentric, self.vertex_normals[corners])
         # Opposite normals at the corners (a fold) can cancel: the face's own normal is then the skin's.
-        return geometry.normalize_rows(np.where(length > 1e-6, blend, flat))
+        folded = ~(geometry.row_norms(blend) > 1e-6)
+        if folded.any():
+            p = mesh.points[corners[folded]]
+            blend[folded] = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        return geometry.normalize_rows(blend)
 
-    def directions(self, mesh: TriMesh, triangle: np.ndarray, barycentric: np.ndarray) -> np.ndarray:
+    def directions(self, mesh: TriMesh, triangle: np.ndarray, barycentric: np.ndarray,
+                   normals: np.ndarray | None = None) -> np.ndarray:
         """(h, 3) unit field directions, tangent to the smooth normal, at the given points.
 
         Parameters
@@ -142,25 +144,35 @@ class TangentField:
         mesh : the mesh the field was solved on.
         triangle : (h,) int, triangle index of each point.
         barycentric : (h, 3) float, weights of ``mesh.triangles[triangle]``'s corners (sum 1).
+        normals : (h, 3) float, ``self.normals(mesh, triangle, barycentric)`` when the caller has
+            them already (they are not computed again); computed when ``None``.
         """
         triangle = np.asarray(triangle, dtype=np.int64)
         barycentric = np.asarray(barycentric, dtype=np.float64).reshape(-1, 3)
         if len(triangle) != len(barycentric):
             raise InputError(f"{len(triangle)} triangles but {len(barycentric)} barycentric coordinates")
-        normals = self.normals(mesh, triangle, barycentric)
-        corners = self.vertex_vectors[mesh.triangles[triangle]]          # (h, 3, 3)
-        scale = np.linalg.norm(corners, axis=2).max(axis=1, initial=0.0)
-        tiny = (VANISHING_FRACTION * scale)[:, None]
-        vectors = _project(np.einsum("hk,hki->hi", barycentric, corners), normals)
-        vanished = np.linalg.norm(vectors, axis=1, keepdims=True) <= tiny
-        idle = np.isin(mesh.triangle_component[triangle], self.unconstrained_components)[:, None]
+        if normals is None:
+            normals = self.normals(mesh, triangle, barycentric)
+        elif np.shape(normals) != barycentric.shape:
+            raise InputError(f"{len(barycentric)} points but normals of shape {np.shape(normals)}")
+        corner_index = mesh.triangles[triangle]                          # (h, 3)
+        # Lengths per mesh point, then gathered: cheaper than per hair corner.
+        lengths = geometry.row_norms(self.vertex_vectors)
+        tiny = VANISHING_FRACTION * lengths[corner_index].max(axis=1, initial=0.0)
+        vectors = _project(np.einsum("hk,hki->hi", barycentric, self.vertex_vectors[corner_index]),
+                           normals)
+        vanished = geometry.row_norms(vectors) <= tiny
+        idle = np.isin(mesh.triangle_component[triangle], self.unconstrained_components)
         vanished &= ~idle
         if vanished.any():
-            rows = np.flatnonzero(vanished[:, 0])
+            rows = np.flatnonzero(vanished)
             exact = whitney_vectors(mesh, self.one_form, triangle[rows], barycentric[rows])
             vectors[rows] = _project(exact, normals[rows])
-            vanished[rows] = np.linalg.norm(vectors[rows], axis=1, keepdims=True) <= tiny[rows]
-        vectors = np.where(vanished | idle, tangent_fallback(normals, self.fallback), vectors)
+            vanished[rows] = geometry.row_norms(vectors[rows]) <= tiny[rows]
+        # Only where it is used: few points need it, and it costs as much as the blend.
+        fall = vanished | idle
+        if fall.any():
+            vectors[fall] = tangent_fallback(normals[fall], self.fallback)
         return geometry.normalize_rows(vectors)
 
 

@@ -13,7 +13,7 @@ from typing import Protocol
 import numpy as np
 
 from ..errors import InputError
-from ..mesh.geometry import normalize_rows, vertex_normals
+from ..mesh.geometry import normalize_rows, row_norms, vertex_normals
 from ..mesh.topology import TriMesh
 from .budget import check_budget, estimate_hairs
 from .density import density_field
@@ -27,8 +27,9 @@ from .shapes import TypeTable, grow_shapes
 class TangentField(Protocol):
     """What the groom stage needs from the field stage."""
 
-    def directions(self, mesh: TriMesh, triangle: np.ndarray, barycentric: np.ndarray) -> np.ndarray:
-        """(h, 3) unit tangent directions."""
+    def directions(self, mesh: TriMesh, triangle: np.ndarray, barycentric: np.ndarray,
+                   normals: np.ndarray | None = None) -> np.ndarray:
+        """(h, 3) unit directions tangent to ``normals`` (this field's own, computed if ``None``)."""
 
     def normals(self, mesh: TriMesh, triangle: np.ndarray, barycentric: np.ndarray) -> np.ndarray:
         """(h, 3) unit smooth normals."""
@@ -178,10 +179,11 @@ def grow_chunk(mesh: TriMesh, field: TangentField | None, plan: CoatPlan, start:
     if request.method == "wind":
         normal = normalize_rows(np.einsum("ij,ijk->ik", bary, plan.smooth_normals[mesh.triangles[tri]]))
         wanted = np.broadcast_to(np.asarray(request.wind_direction, dtype=np.float64), normal.shape)
+        direction = tangent_directions(wanted, normal)
     else:
-        normal = normalize_rows(np.asarray(field.normals(mesh, tri, bary), dtype=np.float64))
-        wanted = np.asarray(field.directions(mesh, tri, bary), dtype=np.float64)
-    direction = tangent_directions(wanted, normal)
+        # The field's directions are unit and tangent already: no second projection.
+        normal = np.asarray(field.normals(mesh, tri, bary), dtype=np.float64)
+        direction = np.asarray(field.directions(mesh, tri, bary, normals=normal), dtype=np.float64)
     type_id = plan.type_id[start:stop]
     table = TypeTable.of(plan.types, request.mm_per_unit, request.length_scale)
     points, counts, widths = grow_shapes(root, direction, normal, type_id,
@@ -208,8 +210,7 @@ def tangent_directions(wanted: np.ndarray, normal: np.ndarray) -> np.ndarray:
     source — any tangent direction is as good: the one towards the axis least along the normal.
     """
     tangent = wanted - np.einsum("ij,ij->i", wanted, normal)[:, None] * normal
-    length = np.linalg.norm(tangent, axis=1)
-    weak = ~(length > 1e-6 * np.maximum(np.linalg.norm(wanted, axis=1), 1e-300))
+    weak = ~(row_norms(tangent) > 1e-6 * np.maximum(row_norms(wanted), 1e-300))
     if weak.any():
         axis = np.eye(3)[np.argmin(np.abs(normal[weak]), axis=1)]
         tangent[weak] = np.cross(normal[weak], np.cross(axis, normal[weak]))

@@ -11,8 +11,10 @@ is linear in the hair count; memory is bounded by sampling large coats in blocks
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
-from scipy.sparse import coo_matrix
 from scipy.spatial import cKDTree
 
 from ..errors import ConstraintError
@@ -20,13 +22,21 @@ from .density import DensityField
 from .sampling import allocate, spread, uniform_barycentric
 
 #: White-noise candidates drawn per root. Measured on a plane (coefficient of variation of the
-#: nearest-neighbour distance; white noise gives 0.52): 2 → 0.18, 3 → 0.15 at 2× the cost.
-CANDIDATES_PER_HAIR = 2
+#: nearest-neighbour distance; white noise gives 0.52), each with the largest radius factor that
+#: still overshoots by ~5 %: 1.4 → 0.25, 1.5 → 0.24, 1.7 → 0.22, 2 → 0.19 at 4/3 of the cost of 1.5.
+CANDIDATES_PER_HAIR = 1.5
 #: Conflict radius in units of the local mean spacing 1/√ρ, chosen so that the maximal set
-#: overshoots the wanted count by ~5–10 %: the trim then removes the latest darts and no filling in
+#: overshoots the wanted count by ~5 %: the trim then removes the latest darts and no filling in
 #: (which puts roots closer than the radius) is needed.
-RADIUS_FACTOR = 0.53
-#: Roots sampled together; larger coats go block by block (memory ~400 bytes per root of a block).
+RADIUS_FACTOR = 0.45
+#: Threads the conflict search uses (results do not depend on it).
+SEARCH_THREADS = min(2, os.cpu_count() or 1)
+#: Below this many candidates one search is cheaper than starting threads.
+_SPLIT_POINTS = 50_000
+#: Cube size, in seam margins, of the grid that finds the placed roots next to a block.
+_NEAR_CELLS = 4
+#: Roots sampled together; larger coats go block by block (memory ~400 bytes per root of a block,
+#: of which ~300 are numpy arrays).
 BLOCK_HAIRS = 500_000
 
 
@@ -37,7 +47,7 @@ def white_noise_roots(density: DensityField, n: int, rng: np.random.Generator
     Returns ``(tri (n,) int64, bary (n, 3) float64)``.
     """
     _require_hairs(density, n)
-    tri, bary = _draw(density, n, rng)
+    tri, bary = _draw(density, n, rng)[:2]
     pick = np.sort(rng.permutation(len(tri))[:n])
     return tri[pick], bary[pick]
 
@@ -61,9 +71,9 @@ def blue_noise_roots(density: DensityField, n: int, rng: np.random.Generator
     for triangles, count, block_rng in zip(blocks, wanted, rng.spawn(len(blocks))):
         if count == 0:
             continue
-        tri, bary = _draw(density, CANDIDATES_PER_HAIR * int(count), block_rng, triangles)
-        pos = np.einsum("ij,ijk->ik", bary, mesh.points[mesh.triangles[tri]])
-        rho = n * density.at(tri, bary, pos) / density.expected_hairs        # target hairs/mm²
+        tri, bary, pos, rho = _draw(density, int(np.ceil(CANDIDATES_PER_HAIR * count)), block_rng,
+                                  triangles)
+        rho *= n / density.expected_hairs                                   # target hairs/mm²
         radius = RADIUS_FACTOR / np.sqrt(np.maximum(rho, 1e-300)) / density.mm_per_unit
         fixed_pos, fixed_radius = _near(done_pos, done_radius, pos, 2.0 * radius.max())
         kept = _dart_throw(pos, radius, fixed_pos, fixed_radius, int(count), block_rng)
@@ -124,41 +134,60 @@ def _morton(cell: np.ndarray) -> np.ndarray:
 
 
 def _near(done_pos: list, done_radius: list, pos: np.ndarray, margin: float):
-    """The placed roots within ``margin`` of the bounding box of ``pos``."""
+    """The placed roots near ``pos``: those in a cube of ``_NEAR_CELLS`` × ``margin`` next to one
+    holding a point of ``pos``, so that a block meets the shell of placed roots around it rather
+    than everything in its bounding box (blocks of a curled-up skin have big, overlapping boxes)."""
     if not done_pos:
         return np.zeros((0, 3)), np.zeros(0)
-    low, high = pos.min(axis=0) - margin, pos.max(axis=0) + margin
+    size = _NEAR_CELLS * margin
+    low, high = pos.min(axis=0) - size, pos.max(axis=0) + size
+    dims = ((high - low) / size).astype(np.int64) + 1
+    # The box is padded by a cube on every side, so a neighbour's key is the key plus an offset.
+    step = np.array([-1, 0, 1])
+    offsets = (step[:, None, None] + dims[0] * (step[None, :, None] + dims[1] * step[None, None, :])).ravel()
+    occupied = np.unique((np.unique(_cell_key(pos, low, size, dims))[:, None] + offsets).ravel())
     chosen_pos, chosen_radius = [], []
     for placed, radius in zip(done_pos, done_radius):
-        inside = np.all((placed >= low) & (placed <= high), axis=1)
+        inside = np.flatnonzero(_in_box(placed, low, high))
+        key = _cell_key(placed[inside], low, size, dims)
+        slot = np.minimum(np.searchsorted(occupied, key), len(occupied) - 1)
+        inside = inside[occupied[slot] == key]
         chosen_pos.append(placed[inside])
         chosen_radius.append(radius[inside])
     return np.concatenate(chosen_pos), np.concatenate(chosen_radius)
 
 
+def _in_box(points: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    # Column by column: much cheaper than reducing an (m, 3) bool array along its short axis.
+    inside = (points[:, 0] >= low[0]) & (points[:, 0] <= high[0])
+    for axis in (1, 2):
+        inside &= (points[:, axis] >= low[axis]) & (points[:, axis] <= high[axis])
+    return inside
+
+
+def _cell_key(points: np.ndarray, low: np.ndarray, size: float, dims: np.ndarray) -> np.ndarray:
+    """(k,) int64 key of the cube of side ``size`` holding each point (points at or above ``low``)."""
+    cell = ((points - low) * (1.0 / size)).astype(np.int64)
+    return cell[:, 0] + dims[0] * (cell[:, 1] + dims[1] * cell[:, 2])
+
+
 def _greedy_disks(pos: np.ndarray, radius: np.ndarray, priority: np.ndarray) -> np.ndarray:
     """(c,) bool: the candidates sequential dart throwing in ``priority`` order keeps."""
-    c = len(pos)
     a, b = _conflicts(pos, radius)
-    # Row-sorted symmetric conflict lists (CSR's counting sort is much cheaper than an argsort).
-    rows, cols = np.concatenate([a, b]), np.concatenate([b, a])
-    graph = coo_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(c, c)).tocsr()
-    b = graph.indices
-    a = np.repeat(np.arange(c), np.diff(graph.indptr))
-    has = np.diff(graph.indptr) > 0
-    starts = graph.indptr[:-1][has]
-
-    undecided, kept = np.ones(c, dtype=bool), np.zeros(c, dtype=bool)
-    big = np.iinfo(np.int64).max
+    # Each conflict points from the earlier dart to the later one; a round only needs the conflicts
+    # between undecided darts, and few survive the first round, so no adjacency lists are built.
+    later = priority[b] < priority[a]
+    early, late = np.where(later, b, a), np.where(later, a, b)
+    undecided, kept = np.ones(len(pos), dtype=bool), np.zeros(len(pos), dtype=bool)
     while undecided.any():
-        # A candidate wins when it comes before every undecided rival; rivals of winners drop out.
-        first = np.full(c, big)
-        if len(a):
-            first[has] = np.minimum.reduceat(np.where(undecided[b], priority[b], big), starts)
-        win = undecided & (priority < first)
+        # A dart wins when no undecided rival comes before it; the later rivals of winners drop out.
+        win = undecided.copy()
+        win[late] = False
         kept |= win
         undecided &= ~win
-        undecided[a[win[b]]] = False
+        undecided[late[win[early]]] = False
+        live = undecided[early] & undecided[late]
+        early, late = early[live], late[live]
     return kept
 
 
@@ -166,7 +195,7 @@ def _conflicts(pos: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndar
     """Pairs ``(a, b)`` of candidates closer than the mean of their radii, each pair once."""
     octave = np.floor(np.log2(radius / radius.min())).astype(np.int64)
     if octave.max() == 0:
-        a, b = _tree(pos).query_pairs(radius.max(), output_type="ndarray").T
+        a, b = _pairs(pos, radius.max())
     else:
         # Radii spanning octaves: search each octave's pairs with lower octaves at its own radius,
         # so that dense places are not searched at the radius of sparse ones.
@@ -184,28 +213,56 @@ def _conflicts(pos: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndar
     return a[close], b[close]
 
 
+def _pairs(pos: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs ``(a, b)`` of points closer than ``r`` scene units, each once.
+
+    The points are cut into ``SEARCH_THREADS`` slabs along their longest extent, each grown by
+    ``r`` so that it holds every pair whose lower end lies in it, and the slabs are searched at
+    once (cKDTree releases the GIL). The pairs are a set: the same whatever the number of slabs.
+    """
+    slabs = SEARCH_THREADS if len(pos) >= _SPLIT_POINTS else 1
+    if slabs == 1:
+        a, b = _tree(pos).query_pairs(r, output_type="ndarray").T
+        return a, b
+    x = pos[:, int(np.argmax(np.ptp(pos, axis=0)))]
+    cuts = np.concatenate([[-np.inf], np.quantile(x, np.arange(1, slabs) / slabs), [np.inf]])
+
+    def search(i: int) -> np.ndarray:
+        members = np.flatnonzero((x >= cuts[i] - r) & (x < cuts[i + 1] + r))
+        found = members[_tree(pos[members]).query_pairs(r, output_type="ndarray")]
+        low = np.minimum(x[found[:, 0]], x[found[:, 1]])
+        return found[(low >= cuts[i]) & (low < cuts[i + 1])]
+
+    with ThreadPoolExecutor(slabs) as pool:
+        found = np.concatenate(list(pool.map(search, range(slabs))))
+    return found[:, 0], found[:, 1]
+
+
 def _tree(points: np.ndarray) -> cKDTree:
     # An unbalanced tree builds twice as fast and answers these small-radius queries as fast.
     return cKDTree(points, balanced_tree=False, compact_nodes=False)
 
 
 def _draw(density: DensityField, n: int, rng: np.random.Generator, triangles: np.ndarray | None = None
-          ) -> tuple[np.ndarray, np.ndarray]:
+          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """At least ``n`` white-noise points with the density (on ``triangles`` only, if given):
-    proposals from its upper bound, thinned to it."""
+    proposals from its upper bound, thinned to it.
+
+    Returns ``(tri (k,) int64, bary (k, 3), positions (k, 3) scene units, density (k,) hairs/mm²)``.
+    """
     triangles = np.arange(len(density.upper)) if triangles is None else triangles
     proposal = density.upper[triangles] * density.area_mm2[triangles]
     expected = density.area_mm2[triangles] @ density.corner[triangles].mean(axis=1)
     mesh = density.mesh
-    tri_parts, bary_parts, have = [], [], 0
+    parts, have = [], 0
     while have < n:
         # Thinning keeps about expected / Σ proposal of them: draw a little more than that.
         draw = int(np.ceil((n - have) * proposal.sum() / expected * 1.05)) + 16
         tri = np.repeat(triangles, spread(draw, proposal, rng))
         bary = uniform_barycentric(rng, len(tri))
         pos = np.einsum("ij,ijk->ik", bary, mesh.points[mesh.triangles[tri]])
-        accept = rng.random(len(tri)) * density.upper[tri] < density.at(tri, bary, pos)
-        tri_parts.append(tri[accept])
-        bary_parts.append(bary[accept])
+        value = density.at(tri, bary, pos)
+        accept = rng.random(len(tri)) * density.upper[tri] < value
+        parts.append((tri[accept], bary[accept], pos[accept], value[accept]))
         have += int(accept.sum())
-    return np.concatenate(tri_parts), np.concatenate(bary_parts)
+    return tuple(np.concatenate(arrays) for arrays in zip(*parts))

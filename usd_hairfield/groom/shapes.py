@@ -78,22 +78,41 @@ def mean_points_per_hair(types: tuple[HairType, ...]) -> float:
     return float(shares @ points / shares.sum()) if shares.sum() > 0 else float(np.mean(points))
 
 
-def hair_uniforms(salt: int, hair: np.ndarray, stream: np.ndarray | int) -> np.ndarray:
-    """Uniform numbers in [0, 1) keyed by (salt, hair index, stream): splitmix64 of the key."""
-    z = (np.asarray(hair, dtype=np.uint64) * np.uint64(64) + np.asarray(stream, dtype=np.uint64)) \
-        ^ np.uint64(salt)
-    z = z + np.uint64(0x9E3779B97F4A7C15)
-    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-    z = z ^ (z >> np.uint64(31))
-    return (z >> np.uint64(11)).astype(np.float64) * (1.0 / (1 << 53))
+def hair_uniforms(salt: int, hair: np.ndarray, stream: np.ndarray | int, dtype=np.float64) -> np.ndarray:
+    """Uniform numbers in [0, 1) keyed by (salt, hair index, stream): splitmix64 of the key.
+
+    ``dtype=np.float32`` keeps the hash's top 24 bits instead of 53: the same number rounded down
+    to float32, at half the memory traffic.
+    """
+    z = np.asarray((np.asarray(hair, dtype=np.uint64) * np.uint64(64)
+                    + np.asarray(stream, dtype=np.uint64)) ^ np.uint64(salt))
+    # In place, with one scratch array: these run on (hair, segment) grids.
+    z += np.uint64(0x9E3779B97F4A7C15)
+    scratch = np.right_shift(z, np.uint64(30), out=np.empty_like(z))
+    z ^= scratch
+    z *= np.uint64(0xBF58476D1CE4E5B9)
+    np.right_shift(z, np.uint64(27), out=scratch)
+    z ^= scratch
+    z *= np.uint64(0x94D049BB133111EB)
+    np.right_shift(z, np.uint64(31), out=scratch)
+    z ^= scratch
+    bits = 24 if np.dtype(dtype) == np.float32 else 53
+    z >>= np.uint64(64 - bits)
+    # Below 2**53 the signed view converts to float faster than uint64 does, to the same value.
+    uniform = z.view(np.int64).astype(dtype)
+    uniform *= dtype(1.0 / (1 << bits))
+    return uniform
 
 
 def _normal(salt: int, hair: np.ndarray, stream: int) -> np.ndarray:
-    """Standard normal numbers (Box–Muller on streams ``stream`` and ``stream + 1``)."""
-    u1 = 1.0 - hair_uniforms(salt, hair, stream)
-    u2 = hair_uniforms(salt, hair, stream + 1)
-    return np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)
+    """Standard normal numbers, float32 (Box–Muller on streams ``stream`` and ``stream + 1``).
+
+    float32 logarithms and cosines are an order of magnitude cheaper, and sizes cut at 2.5
+    standard deviations need no more than 24 bits.
+    """
+    u1 = np.float32(1.0) - hair_uniforms(salt, hair, stream, np.float32)
+    u2 = hair_uniforms(salt, hair, stream + 1, np.float32)
+    return np.sqrt(np.float32(-2.0) * np.log(u1)) * np.cos(np.float32(2.0 * np.pi) * u2)
 
 
 def _size(mean: np.ndarray, std: np.ndarray, salt: int, hair: np.ndarray, stream: int) -> np.ndarray:
@@ -135,33 +154,53 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
     bend = np.minimum(table.bend_angle[type_id], np.pi - lift)
     droop = np.minimum(table.droop[type_id], lift)
 
-    # A (hair, segment) grid: sums run along each row, so a hair's bytes do not depend on its chunk.
-    j = np.arange(segments.max(initial=0))[None, :]
+    # (hair, segment) grids in float32, the output's precision: offsets of a few mm lose nothing
+    # the output keeps. Sums run along each row, so a hair's bytes do not depend on its chunk.
+    j = np.arange(segments.max(initial=0), dtype=np.int32)
     valid = j < segments[:, None]
-    piece = j // per_piece[:, None]
-    jitter = hair_uniforms(salt, hair[:, None], 16 + piece)
-    weight = np.where(valid, 1.0 + PIECE_JITTER * (2.0 * jitter - 1.0), 0.0) / per_piece[:, None]
-    seg_length = length[:, None] * weight / weight.sum(axis=1, keepdims=True)
-    travelled = np.cumsum(seg_length, axis=1)
-    elevation = lift + bend[:, None] * (piece % 2) - droop[:, None] * ((travelled - seg_length)
-                                                                       / length[:, None])
-    # Coordinates in the hair's plane (along the field direction, along the normal) and the
-    # fraction of the length travelled, at the end of every segment.
-    ahead = np.cumsum(seg_length * np.cos(elevation), axis=1).astype(np.float32)
-    up = np.cumsum(seg_length * np.sin(elevation), axis=1).astype(np.float32)
-    along = travelled / length[:, None]
+    piece = j // per_piece[:, None].astype(np.int32)          # int32 divides twice as fast
+    weight = hair_uniforms(salt, hair[:, None], 16 + piece, np.float32)
+    weight *= np.float32(2.0 * PIECE_JITTER)
+    weight += np.float32(1.0 - PIECE_JITTER)
+    weight *= valid
+    weight /= per_piece[:, None].astype(np.float32)
+    # The running sum's last column is the whole weight (padding adds exact zeros, whatever the
+    # chunk's widest hair), so the fractions of the length come from one sequential sum per hair.
+    reach = np.cumsum(weight, axis=1)
+    inv_total = np.float32(1.0) / reach[:, -1:]
+    n_points = j.size + 1
+    along = np.zeros((h, n_points), dtype=np.float32)      # fraction travelled at every point
+    np.multiply(reach, inv_total, out=along[:, 1:])
+    seg_length = weight * (length[:, None] * inv_total).astype(np.float32)
+    # Elevation of every segment; the first one's is exactly the lift (its start fraction is 0).
+    elevation = np.where((piece & 1).astype(bool), (lift + bend)[:, None].astype(np.float32),
+                         np.float32(lift))
+    reach -= weight
+    reach *= inv_total
+    reach *= droop[:, None].astype(np.float32)
+    elevation -= reach
 
-    # float32 from here on: offsets of a few mm lose nothing the float32 output would keep. The
-    # points are built on a (hair, point) grid and packed once: cheaper than gathering per point.
+    # Offsets along the field direction and along the normal at every point, 0 at the root.
+    ahead = np.zeros((h, n_points), dtype=np.float32)
+    up = np.zeros((h, n_points), dtype=np.float32)
+    np.cumsum(seg_length * np.cos(elevation), axis=1, out=ahead[:, 1:])
+    np.cumsum(seg_length * np.sin(elevation), axis=1, out=up[:, 1:])
+
+    # Points one coordinate at a time on the (hair, point) grid, packed once by a flat mask:
+    # (h, points, 3) temporaries broadcast over rows of 3 and cost several times more.
     counts = segments + 1
-    point_valid = np.concatenate([np.ones((h, 1), dtype=bool), valid], axis=1)
-    grid = np.empty((h, point_valid.shape[1], 3), dtype=np.float32)
-    root32 = root.astype(np.float32)
-    grid[:, 0] = root32
-    grid[:, 1:] = (root32[:, None] + ahead[..., None] * direction.astype(np.float32)[:, None]
-                   + up[..., None] * normal.astype(np.float32)[:, None])
-    taper = np.ones(point_valid.shape, dtype=np.float32)
-    taper[:, 1:] = 1.0 - table.tip_taper[type_id][:, None] * along ** 2
-    widths = np.maximum(diameter[:, None] * taper, np.minimum(diameter, table.min_width)[:, None])
-    return (grid[point_valid], counts.astype(np.int32),
-            widths[point_valid].astype(np.float32))
+    keep = (np.arange(n_points) < counts[:, None]).ravel()
+    points = np.empty((np.count_nonzero(keep), 3), dtype=np.float32)
+    root32, direction32, normal32 = (a.astype(np.float32) for a in (root, direction, normal))
+    for axis in range(3):
+        coordinate = ahead * direction32[:, axis, None]
+        coordinate += up * normal32[:, axis, None]
+        coordinate += root32[:, axis, None]             # + 0 at the root: exactly the root
+        points[:, axis] = coordinate.ravel()[keep]
+    # The fractions travelled become the widths in place: d (1 − taper · along²), floored.
+    along *= along
+    along *= -table.tip_taper[type_id][:, None].astype(np.float32)
+    along += np.float32(1.0)
+    along *= diameter[:, None].astype(np.float32)
+    widths = np.maximum(along, np.minimum(diameter, table.min_width).astype(np.float32)[:, None])
+    return points, counts.astype(np.int32), widths.ravel()[keep]

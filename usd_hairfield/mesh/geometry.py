@@ -63,12 +63,25 @@ def point_normals(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     return normalize_rows(sums, fallback=(0.0, 0.0, 1.0))
 
 
+def row_norms(vectors: np.ndarray) -> np.ndarray:
+    """(...,) Euclidean length of every row (last axis) of ``vectors``.
+
+    One fused multiply-add pass (``einsum``): several times faster than ``np.linalg.norm`` on
+    (h, 3) arrays, and the same up to the last bit.
+    """
+    return np.sqrt(np.einsum("...i,...i->...", vectors, vectors))
+
+
 def normalize_rows(vectors: np.ndarray, fallback=(0.0, 0.0, 1.0), tiny: float = 0.0) -> np.ndarray:
-    """Rows scaled to unit length; rows of length ``<= tiny`` become ``fallback``."""
-    length = np.linalg.norm(vectors, axis=-1, keepdims=True)
+    """Rows scaled to unit length; rows of length ``<= tiny`` (or not finite) become ``fallback``."""
+    vectors = np.asarray(vectors)
+    length = row_norms(vectors)[..., None]
     ok = (length > tiny) & np.isfinite(length)
-    out = np.divide(vectors, np.where(ok, length, 1.0))
-    return np.where(ok, out, np.asarray(fallback, dtype=vectors.dtype))
+    if ok.all():
+        return vectors / length
+    out = vectors / np.where(ok, length, 1.0)
+    out[~ok[..., 0]] = np.asarray(fallback, dtype=vectors.dtype)
+    return out
 
 
 def component_areas(mesh: TriMesh, areas: np.ndarray | None = None) -> np.ndarray:
