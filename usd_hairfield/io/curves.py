@@ -28,7 +28,10 @@ def root_binding(mesh: TriMesh, root_triangle: np.ndarray, root_barycentric: np.
 def curves_extent(points: np.ndarray, widths: np.ndarray) -> Vt.Vec3fArray:
     """The extent of curves: their points' bounds grown by half the widest width."""
     pad = 0.5 * float(widths.max()) if len(widths) else 0.0
-    low, high = points.min(axis=0) - pad, points.max(axis=0) + pad
+    flat = np.ascontiguousarray(points).reshape(-1)
+    # Per coordinate over a strided view: several times faster than min(axis=0) on (P, 3).
+    low = np.array([flat[axis::3].min() for axis in range(3)]) - pad
+    high = np.array([flat[axis::3].max() for axis in range(3)]) + pad
     return Vt.Vec3fArray([Gf.Vec3f(*map(float, low)), Gf.Vec3f(*map(float, high))])
 
 
