@@ -40,9 +40,9 @@ def build_parser() -> argparse.ArgumentParser:
     process.add_argument("--rest-frame", type=float, metavar="TIME",
                          help="time code of the rest pose of deforming meshes (default: first sample)")
     process.add_argument("--max-hairs", type=int, metavar="N", help="refuse coats above N hairs per mesh")
-    process.add_argument("--jobs", "-j", type=int, default=0, metavar="N",
-                         help="worker processes; 0 (default) = one per core, at most 4 "
-                              "(the output does not depend on it)")
+    process.add_argument("--jobs", "-j", type=int, default=1, metavar="N",
+                         help="worker processes (default 1; 0 = one per core, at most 4); "
+                              "the output does not depend on it")
     process.add_argument("--quiet", "-q", action="store_true", help="no progress or informational lines")
 
     validate = commands.add_parser("validate", help="check a file for problems (exit 1 on errors)")

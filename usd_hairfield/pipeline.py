@@ -83,7 +83,9 @@ class ProcessOptions:
     rest_frame : time code of the rest pose for deforming meshes.
     wind_direction : world-space direction of the ``wind`` method (default: down, −upAxis).
     jobs : worker processes for the fields and the hair (0 = one per core, at most
-        :data:`MAX_AUTO_JOBS`); the output is the same for any value.
+        :data:`MAX_AUTO_JOBS`); the output is the same for any value. The default is 1: on two
+        cores, shipping grown chunks back from workers costs about what it saves
+        (``benchmarks/RESULTS.md``); more meshes or more cores gain more.
     progress : show a progress display on a terminal.
     """
 
@@ -94,7 +96,7 @@ class ProcessOptions:
     max_hairs: int | None = None
     rest_frame: float | None = None
     wind_direction: tuple | None = None
-    jobs: int = 0
+    jobs: int = 1
     progress: bool = False
 
 
