@@ -248,3 +248,15 @@ def test_mip_mapped_tx_beside_the_map(tmp_path):
     tx = tmp_path / "textures" / "Grid_direction.tx"
     assert tx.is_file() and (tmp_path / "textures" / "Grid_direction.png").is_file()
     assert oiio.ImageBuf(str(tx)).nmiplevels == 7  # 64 × 64 down to 1 × 1
+
+
+def test_threaded_growth_gives_the_same_bytes(tmp_path, monkeypatch):
+    import usd_hairfield.pipeline as pipeline
+
+    source = sphere_asset(tmp_path / "ball.usda", count=3000)
+    monkeypatch.setattr(pipeline, "MIN_THREADED_HAIRS", 100)
+    monkeypatch.setattr(pipeline, "GROW_THREADS", 1)
+    one = usd_hairfield.process(source, tmp_path / "one" / "ball.hair.usdc")
+    monkeypatch.setattr(pipeline, "GROW_THREADS", 3)
+    three = usd_hairfield.process(source, tmp_path / "three" / "ball.hair.usdc")
+    assert one.hair_layer.read_bytes() == three.hair_layer.read_bytes()

@@ -38,6 +38,10 @@ CHUNK_HAIRS = 1_000_000
 MAX_AUTO_JOBS = 4
 #: Coats below this many hairs grow in the main process: forking would cost more than it saves.
 MIN_PARALLEL_HAIRS = 50_000
+#: Threads that grow one chunk's pieces side by side in the main process, and the fewest hairs
+#: worth splitting (the mouse's 224k hairs grow in 0.13 s on two threads instead of 0.3 s).
+GROW_THREADS = min(os.cpu_count() or 1, 2)
+MIN_THREADED_HAIRS = 20_000
 #: Direction maps go to this folder beside the hair layer (SPEC §5).
 MAPS_FOLDER = "textures"
 
@@ -222,32 +226,47 @@ def _grow_shared_chunk(bounds: tuple[int, int]):
 
 
 def grow_chunks(mesh, tangent_field, plan, ranges: list[tuple[int, int]], jobs: int):
-    """Yield the coat chunk of every ``(start, stop)`` range, in order, grown in ``jobs`` processes.
+    """Yield the coat chunk of every ``(start, stop)`` range, in order.
 
-    A single large range is cut into ``jobs`` pieces grown side by side and joined: a hair's curve
-    depends only on the plan and its index, so the bytes are the same as grown in one piece.
+    With ``jobs`` > 1 the chunks grow in forked worker processes (a single large range is cut into
+    ``jobs`` pieces grown side by side and joined). In one process each chunk grows in
+    :data:`GROW_THREADS` threaded pieces: numpy releases the GIL on the large array operations of
+    the shapes, so the cores share the work without copying anything. A hair's curve depends only
+    on the plan and its index, so the bytes are the same however the work is cut.
     """
     global _SHARED_CHUNK_INPUT
     hairs = sum(stop - start for start, stop in ranges)
     if jobs <= 1 or hairs < MIN_PARALLEL_HAIRS:
         for start, stop in ranges:
-            yield grow_chunk(mesh, tangent_field, plan, start, stop)
+            yield _grow_threaded(mesh, tangent_field, plan, start, stop)
         return
     import multiprocessing
 
-    if len(ranges) == 1:
-        start, stop = ranges[0]
-        cuts = np.linspace(start, stop, jobs + 1).astype(np.int64)
-        pieces = [(int(a), int(b)) for a, b in zip(cuts[:-1], cuts[1:])]
+    pieces = ranges if len(ranges) > 1 else _cut(*ranges[0], jobs)
     _SHARED_CHUNK_INPUT = (mesh, tangent_field, plan)  # inherited by the forked workers
     try:
-        with multiprocessing.get_context("fork").Pool(min(jobs, max(len(ranges), 2))) as pool:
+        with multiprocessing.get_context("fork").Pool(min(jobs, len(pieces))) as pool:
             if len(ranges) == 1:
                 yield join_coats(pool.map(_grow_shared_chunk, pieces))
             else:
-                yield from pool.imap(_grow_shared_chunk, ranges)
+                yield from pool.imap(_grow_shared_chunk, pieces)
     finally:
         _SHARED_CHUNK_INPUT = None
+
+
+def _cut(start: int, stop: int, parts: int) -> list[tuple[int, int]]:
+    cuts = np.linspace(start, stop, parts + 1).astype(np.int64)
+    return [(int(a), int(b)) for a, b in zip(cuts[:-1], cuts[1:])]
+
+
+def _grow_threaded(mesh, tangent_field, plan, start: int, stop: int):
+    if GROW_THREADS <= 1 or stop - start < MIN_THREADED_HAIRS:
+        return grow_chunk(mesh, tangent_field, plan, start, stop)
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(GROW_THREADS) as threads:
+        return join_coats(list(threads.map(lambda piece: grow_chunk(mesh, tangent_field, plan, *piece),
+                                           _cut(start, stop, GROW_THREADS))))
 
 
 def join_coats(coats: list):
