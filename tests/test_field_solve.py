@@ -253,3 +253,12 @@ def test_wrong_constraint_sizes_are_a_clear_error():
         solve_one_form(mesh, constraints_for(mesh, vertex=np.zeros(3)))
     with pytest.raises(ConstraintError, match="negative"):
         solve_one_form(mesh, constraints_for(mesh, edge_weight=-np.ones(mesh.n_edges)))
+
+
+def test_harmonic_forms_are_told_apart_by_the_euler_characteristic():
+    from usd_hairfield.field.solve import has_harmonic_forms
+
+    assert not has_harmonic_forms(icosphere(2))       # sphere, χ = 2
+    assert not has_harmonic_forms(grid_plane(4, 4))   # disc, χ = 1
+    assert has_harmonic_forms(torus(12, 6))           # torus, χ = 0
+    assert has_harmonic_forms(merged(icosphere(1), torus(12, 6)))

@@ -71,9 +71,12 @@ from .constraints import FieldConstraints
 
 #: Diagonal shift of M, relative to its mean diagonal, that removes the harmonic null space.
 REGULARISATION = 1e-10
-#: Without edge constraints, meshes up to this many edges are solved directly (0.8 s at 30k edges on
-#: 2 cores; the split takes 0.7 s at 123k edges where the direct solve takes 7.5 s).
+#: Without edge constraints, meshes with harmonic 1-forms (genus > 0, several boundary loops) are
+#: solved directly up to this many edges (0.8 s at 30k edges on 2 cores; the split takes 0.7 s at
+#: 123k edges where the direct solve takes 7.5 s). Spheres and discs take the split at any size
+#: above :data:`SPLIT_MIN_EDGES`: there it equals the direct solve exactly.
 DIRECT_MAX_EDGES = 40_000
+SPLIT_MIN_EDGES = 5_000
 #: With edge constraints the direct solve stays the faster one up to about this size (7.5 s at 123k
 #: edges, Jacobi CG 10 s); beyond it only CG scales in memory.
 DIRECT_MAX_EDGES_WITH_EDGE_CONSTRAINTS = 150_000
@@ -296,6 +299,23 @@ def _warn_unconverged(info: int) -> None:
             "the hair directions are approximate", info)
 
 
+def has_harmonic_forms(mesh: TriMesh) -> bool:
+    """Whether some connected piece carries harmonic 1-forms (Euler characteristic V − E + F < 1).
+
+    A closed piece has 2g of them (χ = 2 − 2g), a piece with b boundary loops 2g + b − 1
+    (χ = 2 − 2g − b): only spheres (χ = 2) and discs (χ = 1) have none.
+    """
+    component = mesh.vertex_component
+    k = mesh.n_components
+    used = np.zeros(mesh.n_points, dtype=bool)
+    used[mesh.triangles] = True
+    vertices = np.bincount(component[used], minlength=k)
+    edges = np.bincount(component[mesh.edges[:, 0]], minlength=k)
+    faces = np.bincount(component[mesh.triangles[:, 0]], minlength=k)
+    chi = vertices - edges + faces
+    return bool(np.any(chi[faces > 0] < 1))
+
+
 def solve_one_form(mesh: TriMesh, constraints: FieldConstraints, *, method: str = "auto"
                    ) -> tuple[np.ndarray, tuple[int, ...]]:
     """Solve Equation 1 for the 1-form of the field.
@@ -304,8 +324,10 @@ def solve_one_form(mesh: TriMesh, constraints: FieldConstraints, *, method: str 
     ----------
     mesh : the triangle mesh (scene units).
     constraints : vertex (n,), triangle (m,), edge_value / edge_weight (e,), see the module docstring.
-    method : ``"auto"`` (direct up to ``DIRECT_MAX_EDGES`` edges, else split; with edge constraints
-        direct up to ``DIRECT_MAX_EDGES_WITH_EDGE_CONSTRAINTS``, else CG), ``"direct"``, ``"split"``
+    method : ``"auto"`` (without edge constraints: the split on spheres and discs above
+        ``SPLIT_MIN_EDGES`` edges, elsewhere direct up to ``DIRECT_MAX_EDGES`` edges, else split;
+        with edge constraints direct up to ``DIRECT_MAX_EDGES_WITH_EDGE_CONSTRAINTS``, else CG),
+        ``"direct"``, ``"split"``
         or ``"cg"``.
 
     Returns
@@ -321,7 +343,8 @@ def solve_one_form(mesh: TriMesh, constraints: FieldConstraints, *, method: str 
         if constraints.has_edges:
             method = "direct" if mesh.n_edges <= DIRECT_MAX_EDGES_WITH_EDGE_CONSTRAINTS else "cg"
         else:
-            method = "direct" if mesh.n_edges <= DIRECT_MAX_EDGES else "split"
+            exact_split = mesh.n_edges > SPLIT_MIN_EDGES and not has_harmonic_forms(mesh)
+            method = "direct" if mesh.n_edges <= DIRECT_MAX_EDGES and not exact_split else "split"
     solver = {"direct": solve_direct, "split": solve_split, "cg": solve_cg}[method]
     one_form = solver(mesh, constraints)
     unconstrained = unconstrained_components(mesh, constraints)
