@@ -249,8 +249,11 @@ def test_found_from_an_installed_wheel(tmp_path):
     # The test interpreter may itself be a venv: let the new one see its usd-core and numpy too.
     outer = {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]}
     (purelib / "outer_env.pth").write_text("\n".join(sorted(outer)) + "\n")
+    # --ignore-installed: the outer environment may hold an install of the package itself (CI
+    # installs it), which pip would otherwise take as already satisfied.
     subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "--no-deps",
-                    "--no-index", "--disable-pip-version-check", "--quiet", str(wheel)],
+                    "--ignore-installed", "--no-index", "--disable-pip-version-check", "--quiet",
+                    str(wheel)],
                    check=True, capture_output=True, timeout=120)
 
     outside = tmp_path / "elsewhere"
