@@ -135,7 +135,7 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
         mesh_jobs = [_read_job(prim, opts) for prim in _groomable(stage, input_path)]
         computed = parallel_map(_compute, mesh_jobs, jobs)
         results = []
-        with Progress(sum(job.request_hairs for job in mesh_jobs) or 1, "usdhair: grooming",
+        with Progress(sum(plan.n_hairs for _, plan, _ in computed) or 1, "usdhair: grooming",
                       enabled=opts.progress) as bar:
             for job, (tangent_field, plan, warnings) in zip(mesh_jobs, computed):
                 for message in warnings:
@@ -160,10 +160,6 @@ class _MeshJob:
     source: MeshInput
     down: np.ndarray
     request: CoatRequest
-
-    @property
-    def request_hairs(self) -> int:
-        return max(int(self.request.count), 0)
 
 
 def _groomable(stage: Usd.Stage, input_path: Path) -> list[Usd.Prim]:
