@@ -77,9 +77,10 @@ REGULARISATION = 1e-10
 #: above :data:`SPLIT_MIN_EDGES`: there it equals the direct solve exactly.
 DIRECT_MAX_EDGES = 40_000
 SPLIT_MIN_EDGES = 5_000
-#: With edge constraints the direct solve stays the faster one up to about this size (7.5 s at 123k
-#: edges, Jacobi CG 10 s); beyond it only CG scales in memory.
-DIRECT_MAX_EDGES_WITH_EDGE_CONSTRAINTS = 150_000
+#: With edge constraints the direct solve is used up to this size; beyond it Jacobi CG started from
+#: the split solution is faster (2 cores, icospheres with a source and a line of edges: 30k edges
+#: direct 0.82 s, CG 0.42 s; 123k edges direct 8.4 s, CG 1.7 s; 491k edges CG 16 s).
+DIRECT_MAX_EDGES_WITH_EDGE_CONSTRAINTS = 10_000
 #: Multigrid levels stop coarsening at this many unknowns (solved densely).
 COARSE_SIZE = 1500
 #: Jacobi sweeps before and after each coarse correction.
@@ -87,6 +88,9 @@ SMOOTHING_SWEEPS = 2
 MAX_CG_ITERATIONS = 2000
 #: Relative residual at which the iterative solves stop.
 CG_RTOL = 1e-9
+#: ... and the CG of Equation 1 with edge constraints: against the direct solve at 123k edges the
+#: directions differ by 0.001° (median) and 0.07° (max) at 1e-7, 0.0° at 1e-9 for 1.4× the time.
+EDGE_CG_RTOL = 1e-7
 #: The positive clamp of ⋆1 in the split's particular solution, relative to the mean |⋆1|.
 STAR1_FLOOR = 0.05
 
@@ -285,8 +289,8 @@ def solve_cg(mesh: TriMesh, constraints: FieldConstraints) -> np.ndarray:
     A, rhs = equation1(mesh, constraints)
     diagonal = A.diagonal()
     jacobi = LinearOperator(A.shape, matvec=lambda x: x / diagonal, dtype=np.float64)
-    x, info = cg(A, rhs, x0=solve_split(mesh, constraints), rtol=CG_RTOL, maxiter=MAX_CG_ITERATIONS,
-                 M=jacobi)
+    x, info = cg(A, rhs, x0=solve_split(mesh, constraints), rtol=EDGE_CG_RTOL,
+                 maxiter=MAX_CG_ITERATIONS, M=jacobi)
     _warn_unconverged(info)
     return x
 
