@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from pxr import Usd, UsdGeom
+from pxr import UsdGeom
 
 from usd_hairfield.cli import main
 from usd_hairfield.schema import authoring

@@ -90,7 +90,7 @@ def corner_density(mesh: TriMesh, request: CoatRequest, tri_region: np.ndarray) 
     if request.density_scale is not None:
         scale = np.asarray(request.density_scale, dtype=np.float64)
         if scale.shape != corner.shape or not np.all(np.isfinite(scale) & (scale >= 0)):
-            raise ConstraintError(f"the density map must give one finite factor >= 0 per triangle corner")
+            raise ConstraintError("the density map must give one finite factor >= 0 per triangle corner")
         corner = corner * scale
     return corner
 
