@@ -169,7 +169,7 @@ def test_bad_arguments_and_unwritable_outputs_raise(tmp_path):
     source = _stage(tmp_path)
     with pytest.raises(InputError, match="color_by"):
         render_preview(source, tmp_path / "x.png", color_by="rainbow")
-    with pytest.raises(InputError, match="cannot open"):
+    with pytest.raises(InputError, match="missing.usda: no such file"):
         render_preview(tmp_path / "missing.usda", tmp_path / "x.png")
     with pytest.raises(OutputError, match="x.nosuchformat"):
         render_preview(source, tmp_path / "x.nosuchformat", width=WIDTH, height=HEIGHT)

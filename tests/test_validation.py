@@ -338,7 +338,7 @@ def test_files_are_validated_and_unreadable_ones_raise_input_error(tmp_path):
     with pytest.raises(InputError, match="no such file"):
         validate(tmp_path / "missing.usda")
     (tmp_path / "garbage.usda").write_text("#usda 1.0\n(\n this is not usd\n")
-    with pytest.raises(InputError, match="garbage.usda: USD cannot open it"):
+    with pytest.raises(InputError, match="garbage.usda: not a readable USD file"):
         validate(tmp_path / "garbage.usda")
 
 

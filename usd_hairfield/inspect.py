@@ -14,7 +14,7 @@ import numpy as np
 from pxr import Usd, UsdGeom
 
 from .errors import InputError
-from .io.layers import open_input
+from .io.layers import open_stage
 from .mesh.geometry import triangle_areas
 from .mesh.topology import build_trimesh
 from .schema import tokens
@@ -22,7 +22,7 @@ from .schema import tokens
 
 def inspect_file(path: str | os.PathLike, *, as_json: bool = False) -> str:
     """The report of :func:`inspect_stage` as text (or JSON)."""
-    stage = Usd.Stage.Open(open_input(path), load=Usd.Stage.LoadAll)
+    stage = open_stage(path)
     report = inspect_stage(stage)
     report["file"] = str(path)
     return json.dumps(report, indent=2) if as_json else format_report(report)

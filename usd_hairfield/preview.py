@@ -21,6 +21,7 @@ from pxr import Usd, UsdGeom
 
 from .errors import InputError, OutputError
 from .io.atomic import atomic_path
+from .io.layers import open_stage
 from .mesh.geometry import point_normals
 from .mesh.topology import fan_triangulate
 from .schema import tokens
@@ -85,10 +86,7 @@ def render_preview(path: str | os.PathLike, output_png: str | os.PathLike, *, co
     if width < 1 or height < 1:
         raise InputError(f"picture size must be positive, not {width} × {height}")
     path = str(path)
-    try:
-        stage = Usd.Stage.Open(path)
-    except Exception as exc:  # pxr raises Tf.ErrorException with a multi-line message
-        raise InputError("cannot open as a USD stage", file=path) from exc
+    stage = open_stage(path)
     if frame is not None:
         time = Usd.TimeCode(frame)
     elif stage.HasAuthoredTimeCodeRange():

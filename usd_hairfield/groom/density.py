@@ -67,8 +67,7 @@ def corner_density(mesh: TriMesh, request: CoatRequest, tri_region: np.ndarray) 
         corner = np.full((m, 3), preset_density(request.preset))
     else:
         values = np.asarray(primvar.values, dtype=np.float64).ravel()
-        expected = {"constant": 1, "uniform": mesh.n_faces, "vertex": mesh.n_points,
-                    "faceVarying": len(mesh.face_vertex_indices)}[primvar.interpolation]
+        expected = mesh.primvar_sizes[primvar.interpolation]
         if len(values) != expected:
             raise ConstraintError(f"{tokens.DENSITY_PRIMVAR} has {len(values)} values but "
                                   f"{primvar.interpolation} interpolation needs {expected}")

@@ -64,6 +64,11 @@ def open_input(path: str | os.PathLike) -> Sdf.Layer:
     return layer
 
 
+def open_stage(path: str | os.PathLike) -> Usd.Stage:
+    """The composed stage of an input file (payloads loaded), with :func:`open_input`'s errors."""
+    return Usd.Stage.Open(open_input(path), load=Usd.Stage.LoadAll)
+
+
 def authoring_stage(input_layer: Sdf.Layer) -> tuple[Usd.Stage, Sdf.Layer]:
     """A stage composing a new, empty hair layer over the input, with the hair layer as edit target.
 

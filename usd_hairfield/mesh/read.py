@@ -17,6 +17,17 @@ from .params import HairFieldParams
 from .topology import TriMesh, build_trimesh
 
 
+#: The interpolations each constraint and groom primvar may have; the reader brings every one of them
+#: to its primvar's own domain (points, faces or face-vertices), and the validators check the same.
+PRIMVAR_INTERPOLATIONS = {
+    tokens.VERTEX_CONSTRAINT: ("vertex", "varying", "constant"),
+    tokens.FACE_CONSTRAINT: ("uniform", "constant"),
+    tokens.EDGE_CONSTRAINT: ("faceVarying", "constant"),
+    tokens.EDGE_WEIGHT_PRIMVAR: ("faceVarying", "constant"),
+    tokens.DENSITY_PRIMVAR: ("constant", "uniform", "vertex", "varying", "faceVarying"),
+}
+
+
 @dataclass(frozen=True, eq=False)
 class RegionSubset:
     """A face subset of family ``hairfield:regions``: ``faces`` are authored face indices."""
@@ -149,7 +160,7 @@ def _read(prim: Usd.Prim, rest_time: float | None) -> MeshInput:
     if np.any(edge_weight < 0):
         raise ConstraintError(f"{tokens.EDGE_WEIGHT_PRIMVAR} has negative weights")
 
-    density_values, density_interpolation = reader.raw(tokens.DENSITY_PRIMVAR)
+    density_values, density_interpolation = reader.checked(tokens.DENSITY_PRIMVAR)
     if density_interpolation == "varying":  # on a mesh, varying data lives on the points like vertex
         density_interpolation = "vertex"
     if density_values is not None and np.any(density_values < 0):
@@ -277,32 +288,33 @@ class _PrimvarReader:
         if not np.isfinite(values).all():
             raise ConstraintError(f"{name} has non-finite values")
         interpolation = str(primvar.GetInterpolation())
-        expected = {"constant": 1, "uniform": self.mesh.n_faces, "vertex": self.mesh.n_points,
-                    "varying": self.mesh.n_points, "faceVarying": len(self.mesh.face_vertex_indices)}
+        expected = self.mesh.primvar_sizes
         if not allow_any and len(values) != expected.get(interpolation, -1):
             raise ConstraintError(f"{name} has {len(values)} values but {interpolation} interpolation on "
                                   f"this mesh needs {expected.get(interpolation)}")
         return values, interpolation
 
-    def _domain(self, name, allowed):
+    def checked(self, name):
+        """(values, interpolation) of an authored primvar whose interpolation is allowed for it."""
         values, interpolation = self.raw(name)
         if values is None:
             return None, None
+        allowed = PRIMVAR_INTERPOLATIONS[name]
         if interpolation not in allowed:
             raise ConstraintError(f"{name} has interpolation {interpolation!r}; use "
                                   + " or ".join(repr(a) for a in allowed))
         return values, interpolation
 
     def to_points(self, name, default=0.0) -> np.ndarray:
-        values, interpolation = self._domain(name, ("vertex", "varying", "constant"))
+        values, interpolation = self.checked(name)
         return self._broadcast(values, interpolation, self.mesh.n_points, default)
 
     def to_faces(self, name, default=0.0) -> np.ndarray:
-        values, interpolation = self._domain(name, ("uniform", "constant"))
+        values, interpolation = self.checked(name)
         return self._broadcast(values, interpolation, self.mesh.n_faces, default)
 
     def to_face_vertices(self, name, default=0.0) -> np.ndarray:
-        values, interpolation = self._domain(name, ("faceVarying", "constant"))
+        values, interpolation = self.checked(name)
         return self._broadcast(values, interpolation, len(self.mesh.face_vertex_indices), default)
 
     @staticmethod

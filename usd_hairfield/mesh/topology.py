@@ -75,6 +75,11 @@ class TriMesh:
         """(m,) component of every triangle."""
         return self.vertex_component[self.triangles[:, 0]]
 
+    @property
+    def primvar_sizes(self) -> dict[str, int]:
+        """Values a primvar of each interpolation holds on the authored mesh."""
+        return primvar_sizes(self.n_points, self.n_faces, len(self.face_vertex_indices))
+
     def with_points(self, points: np.ndarray) -> "TriMesh":
         """The same topology on other point positions (a deformed frame)."""
         points = np.asarray(points, dtype=np.float64)
@@ -82,6 +87,12 @@ class TriMesh:
             raise TopologyError(
                 f"points changed size over time ({len(points)} instead of {len(self.points)})")
         return TriMesh(**{**self.__dict__, "points": points})
+
+
+def primvar_sizes(n_points: int, n_faces: int, n_face_vertices: int) -> dict[str, int]:
+    """How many values a primvar of each interpolation holds on a mesh of these sizes."""
+    return {"constant": 1, "uniform": n_faces, "vertex": n_points, "varying": n_points,
+            "faceVarying": n_face_vertices}
 
 
 def fan_triangulate(face_vertex_counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -15,13 +15,13 @@ stated fallback (a mesh without constraints, an ``unrestricted`` region family, 
 
 from __future__ import annotations
 
-import os
 import re
 from dataclasses import dataclass
 
-from pxr import Sdf, Tf, Usd, UsdValidation
+from pxr import Sdf, Usd, UsdValidation
 
-from ..errors import HairFieldError, InputError
+from ..errors import HairFieldError
+from ..io.layers import open_stage
 from ..schema import tokens
 
 ERROR = "error"
@@ -113,9 +113,9 @@ def validate(stage_or_path, *, include_usd: bool = True) -> list[Problem]:
     Raises
     ------
     InputError
-        The file does not exist or USD cannot open it.
+        The file does not exist or is not a readable USD file (``io.layers.open_input``).
     """
-    stage = stage_or_path if isinstance(stage_or_path, Usd.Stage) else _open(stage_or_path)
+    stage = stage_or_path if isinstance(stage_or_path, Usd.Stage) else open_stage(stage_or_path)
     register_validators()
     registry = UsdValidation.ValidationRegistry()
     metadata = list(registry.GetValidatorMetadataForKeyword(tokens.VALIDATOR_KEYWORD))
@@ -130,24 +130,6 @@ def validate(stage_or_path, *, include_usd: bool = True) -> list[Problem]:
         stage, Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate))
     return sorted({_problem(error) for error in errors},
                   key=lambda p: (p.prim, p.severity != ERROR, p.validator, p.message))
-
-
-def _open(path) -> Usd.Stage:
-    path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise InputError("no such file", file=path)
-    try:
-        stage = Usd.Stage.Open(path)
-    except Tf.ErrorException as exc:
-        raise InputError(f"USD cannot open it: {_first_line(exc)}", file=path) from None
-    if stage is None:
-        raise InputError("USD cannot open it", file=path)
-    return stage
-
-
-def _first_line(exc: Exception) -> str:
-    lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
-    return lines[-1] if lines else type(exc).__name__
 
 
 def _problem(error: UsdValidation.ValidationError) -> Problem:

@@ -16,20 +16,14 @@ from ..errors import BudgetError, HairFieldError
 from ..groom.budget import check_budget, estimate_hairs
 from ..groom.presets import PRESETS, resolve_types
 from ..groom.request import CoatRequest, check_request
-from ..mesh.read import read_hair_types, read_mesh_input, read_params, read_points
-from ..mesh.topology import build_trimesh
+from ..mesh.read import (PRIMVAR_INTERPOLATIONS, read_hair_types, read_mesh_input, read_params,
+                         read_points)
+from ..mesh.topology import build_trimesh, primvar_sizes
 from ..pipeline import coat_request
 from ..schema import tokens
 from . import ERROR, WARNING
 
 #: Constraint primvars → the interpolations the mesh stage accepts for them (SPEC §2.1).
-PRIMVAR_DOMAINS = {
-    tokens.VERTEX_CONSTRAINT: ("vertex", "varying", "constant"),
-    tokens.FACE_CONSTRAINT: ("uniform", "constant"),
-    tokens.EDGE_CONSTRAINT: ("faceVarying", "constant"),
-    tokens.EDGE_WEIGHT_PRIMVAR: ("faceVarying", "constant"),
-    tokens.DENSITY_PRIMVAR: ("constant", "uniform", "vertex", "faceVarying"),
-}
 #: Primvars whose values must not be negative (hairs/mm², weights).
 _NON_NEGATIVE = (tokens.EDGE_WEIGHT_PRIMVAR, tokens.DENSITY_PRIMVAR)
 
@@ -80,11 +74,10 @@ def mesh_topology(prim: Usd.Prim):
 def constraint_primvars(prim: Usd.Prim):
     """``usdHairField:ConstraintPrimvars`` (its rule: ``CHECKS['ConstraintPrimvars']`` in the package)."""
     time, points, counts, indices = _mesh_arrays(prim, check_points=False)
-    needs = {"constant": 1, "uniform": len(counts), "vertex": len(points), "varying": len(points),
-             "faceVarying": len(indices)}
+    needs = primvar_sizes(len(points), len(counts), len(indices))
     primvars = UsdGeom.PrimvarsAPI(prim)
     found = []
-    for name, allowed in PRIMVAR_DOMAINS.items():
+    for name, allowed in PRIMVAR_INTERPOLATIONS.items():
         primvar = primvars.GetPrimvar(name.removeprefix("primvars:"))
         if not primvar or not primvar.HasAuthoredValue():
             continue
