@@ -17,6 +17,7 @@ import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom
 
 from .errors import HairFieldError, InputError
+from .field.constraints import FieldConstraints
 from .field.interpolate import TangentField, solve_field
 from .groom.coat import grow_chunk, plan_coat
 from .groom.request import CoatRequest, DensityPrimvar, Region
@@ -158,6 +159,7 @@ class _MeshJob:
 
     prim_path: str
     source: MeshInput
+    constraints: FieldConstraints
     down: np.ndarray
     request: CoatRequest
 
@@ -182,7 +184,9 @@ def _read_job(prim: Usd.Prim, opts: ProcessOptions) -> _MeshJob:
     down = to_mesh_local(prim, world_down(source.up_axis), time)
     wind = down if opts.wind_direction is None else to_mesh_local(prim, opts.wind_direction, time)
     request = coat_request(source, method=opts.method, max_hairs=opts.max_hairs, wind_direction=wind)
-    return _MeshJob(str(prim.GetPath()), source, down, request)
+    constraints = field_constraints(source.mesh, source.vertex_constraint, source.face_constraint,
+                                    source.edge_constraint, source.edge_weight)
+    return _MeshJob(str(prim.GetPath()), source, constraints, down, request)
 
 
 def _compute(job: _MeshJob):
@@ -192,7 +196,8 @@ def _compute(job: _MeshJob):
     """
     warnings: list[str] = []
     try:
-        tangent_field = _solve(job.source, job.down, warnings) if job.request.method == "field" else None
+        tangent_field = (_solve(job.source, job.constraints, job.down, warnings)
+                         if job.request.method == "field" else None)
         plan = plan_coat(job.source.mesh, tangent_field, job.request)
     except HairFieldError as exc:
         raise exc.located(prim=job.prim_path)
@@ -342,7 +347,7 @@ def _write_mesh(stage: Usd.Stage, job: _MeshJob, tangent_field, plan, warnings: 
         bar.advance(stop - start)
     if tangent_field is not None:
         guides = field_guides(source.mesh, tangent_field.vertex_vectors, tangent_field.vertex_normals,
-                              _constraints(source))
+                              job.constraints)
         define_guides(stage, str(xform_path.AppendChild(tokens.GUIDES)), guides)
     prim.CreateRelationship(tokens.OUTPUT, custom=False).SetTargets([xform_path])
     direction_map = None
@@ -417,9 +422,10 @@ def _pose_curves(curves, coat, rest_mesh, poses) -> None:
         curve_io.set_curve_points(curves, points, coat.widths, code)
 
 
-def _solve(source: MeshInput, down: np.ndarray, warnings: list) -> TangentField:
+def _solve(source: MeshInput, constraints: FieldConstraints, down: np.ndarray,
+           warnings: list) -> TangentField:
     mesh = source.mesh
-    tangent_field = solve_field(mesh, _constraints(source), fallback=tuple(down))
+    tangent_field = solve_field(mesh, constraints, fallback=tuple(down))
     unconstrained = tangent_field.unconstrained_components
     if unconstrained:
         if len(unconstrained) == mesh.n_components:
@@ -431,11 +437,6 @@ def _solve(source: MeshInput, down: np.ndarray, warnings: list) -> TangentField:
                        f"combed downwards (-{source.up_axis}, projected onto the skin)")
         warnings.append(message)
     return tangent_field
-
-
-def _constraints(source: MeshInput):
-    return field_constraints(source.mesh, source.vertex_constraint, source.face_constraint,
-                             source.edge_constraint, source.edge_weight)
 
 
 def _pieces(mesh, components) -> str:
