@@ -100,10 +100,6 @@ def tangent_fallback(normals: np.ndarray, fallback: np.ndarray) -> np.ndarray:
     return geometry.normalize_rows(np.where(use_first, first, other))
 
 
-def _project(vectors: np.ndarray, normals: np.ndarray) -> np.ndarray:
-    return vectors - np.einsum("hi,hi->h", vectors, normals)[:, None] * normals
-
-
 @dataclass(frozen=True, eq=False)
 class TangentField:
     """The solved field of one mesh, ready to be sampled anywhere on it.
@@ -159,7 +155,7 @@ class TangentField:
         # Lengths per mesh point, then gathered: cheaper than per hair corner.
         lengths = geometry.row_norms(self.vertex_vectors)
         tiny = VANISHING_FRACTION * lengths[corner_index].max(axis=1, initial=0.0)
-        vectors = _project(np.einsum("hk,hki->hi", barycentric, self.vertex_vectors[corner_index]),
+        vectors = geometry.project_to_tangent(np.einsum("hk,hki->hi", barycentric, self.vertex_vectors[corner_index]),
                            normals)
         vanished = geometry.row_norms(vectors) <= tiny
         idle = np.isin(mesh.triangle_component[triangle], self.unconstrained_components)
@@ -167,7 +163,7 @@ class TangentField:
         if vanished.any():
             rows = np.flatnonzero(vanished)
             exact = whitney_vectors(mesh, self.one_form, triangle[rows], barycentric[rows])
-            vectors[rows] = _project(exact, normals[rows])
+            vectors[rows] = geometry.project_to_tangent(exact, normals[rows])
             vanished[rows] = geometry.row_norms(vectors[rows]) <= tiny[rows]
         # Only where it is used: few points need it, and it costs as much as the blend.
         fall = vanished | idle

@@ -13,7 +13,7 @@ from typing import Protocol
 import numpy as np
 
 from ..errors import InputError
-from ..mesh.geometry import normalize_rows, row_norms, vertex_normals
+from ..mesh.geometry import normalize_rows, project_to_tangent, row_norms, vertex_normals
 from ..mesh.topology import TriMesh
 from .budget import check_budget, estimate_hairs
 from .density import density_field
@@ -209,7 +209,7 @@ def tangent_directions(wanted: np.ndarray, normal: np.ndarray) -> np.ndarray:
     Where ``wanted`` is (nearly) along the normal — the wind straight into the skin, a field at a
     source — any tangent direction is as good: the one towards the axis least along the normal.
     """
-    tangent = wanted - np.einsum("ij,ij->i", wanted, normal)[:, None] * normal
+    tangent = project_to_tangent(wanted, normal)
     weak = ~(row_norms(tangent) > 1e-6 * np.maximum(row_norms(wanted), 1e-300))
     if weak.any():
         axis = np.eye(3)[np.argmin(np.abs(normal[weak]), axis=1)]

@@ -14,7 +14,7 @@ import numpy as np
 from pxr import Usd, UsdGeom, Vt
 
 from ..field.constraints import FieldConstraints
-from ..mesh.geometry import normalize_rows
+from ..mesh.geometry import normalize_rows, project_to_tangent
 from ..mesh.topology import TriMesh
 from .curves import set_curve_points
 
@@ -44,7 +44,7 @@ def field_guides(mesh: TriMesh, vertex_vectors: np.ndarray, vertex_normals: np.n
     if len(used) > MAX_ARROWS:
         used = used[np.linspace(0, len(used) - 1, MAX_ARROWS).astype(np.int64)]
     normals = vertex_normals[used]
-    vectors = vertex_vectors[used] - np.sum(vertex_vectors[used] * normals, 1, keepdims=True) * normals
+    vectors = project_to_tangent(vertex_vectors[used], normals)
     magnitude = np.linalg.norm(vectors, axis=1)
     scale = np.percentile(magnitude, 95) if magnitude.size else 0.0
     strength = np.clip(magnitude / scale, 0.0, 1.0)[:, None] if scale > 0 else np.zeros((len(used), 1))

@@ -35,7 +35,8 @@ import numpy as np
 import OpenImageIO as oiio
 
 from ..errors import MapError, OutputError
-from ..mesh.geometry import normalize_rows, triangle_areas, valid_triangles, vertex_normals
+from ..mesh.geometry import (normalize_rows, project_to_tangent, triangle_areas, valid_triangles,
+                             vertex_normals)
 from ..mesh.topology import TriMesh
 from .atomic import atomic_path
 
@@ -94,14 +95,14 @@ def tangent_frames(mesh: TriMesh, st: np.ndarray, triangle: np.ndarray, barycent
         normals = np.einsum("hk,hkj->hj", barycentric, vertex_normals(mesh)[mesh.triangles[triangle]])
     normal = normalize_rows(np.asarray(normals, dtype=np.float64))
     dpdu, dpdv = _uv_derivatives(mesh, np.asarray(st, dtype=np.float64))
-    tangent = _project(dpdu[triangle], normal)
+    tangent = project_to_tangent(dpdu[triangle], normal)
     tiny = _tiny_length(mesh)
     missing = np.linalg.norm(tangent, axis=1) <= tiny
-    tangent[missing] = np.cross(_project(dpdv[triangle[missing]], normal[missing]), normal[missing])
+    tangent[missing] = np.cross(project_to_tangent(dpdv[triangle[missing]], normal[missing]), normal[missing])
     missing = np.linalg.norm(tangent, axis=1) <= tiny
     # Any axis not parallel to N gives a tangent; pick the world axis least aligned with it.
     axis = np.eye(3)[np.argmin(np.abs(normal[missing]), axis=1)]
-    tangent[missing] = _project(axis, normal[missing])
+    tangent[missing] = project_to_tangent(axis, normal[missing])
     tangent = normalize_rows(tangent, fallback=(1.0, 0.0, 0.0))
     return tangent, np.cross(normal, tangent)
 
@@ -306,10 +307,6 @@ def _uv_derivatives(mesh: TriMesh, st: np.ndarray) -> tuple[np.ndarray, np.ndarr
     dpdu = (dv2[:, None] * dp1 - dv1[:, None] * dp2) * inv
     dpdv = (du1[:, None] * dp2 - du2[:, None] * dp1) * inv
     return np.nan_to_num(dpdu), np.nan_to_num(dpdv)
-
-
-def _project(vectors: np.ndarray, normal: np.ndarray) -> np.ndarray:
-    return vectors - np.einsum("hj,hj->h", vectors, normal)[:, None] * normal
 
 
 def _tiny_length(mesh: TriMesh) -> float:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .geometry import normalize_rows, vertex_normals
+from .geometry import normalize_rows, project_to_tangent, vertex_normals
 from .topology import TriMesh
 
 
@@ -32,8 +32,7 @@ def skin_frames(mesh: TriMesh, triangle: np.ndarray, barycentric: np.ndarray,
     origin = np.sum(weights * p, axis=1)
     n = normalize_rows(np.sum(weights * normals[corners], axis=1))
     edge = p[:, 1] - p[:, 0]
-    t = edge - np.sum(edge * n, axis=1, keepdims=True) * n
-    t = normalize_rows(t, fallback=(1.0, 0.0, 0.0))
+    t = normalize_rows(project_to_tangent(edge, n), fallback=(1.0, 0.0, 0.0))
     b = np.cross(n, t)
     return origin, np.stack([t, b, n], axis=1)
 

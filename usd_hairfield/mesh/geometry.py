@@ -72,6 +72,11 @@ def row_norms(vectors: np.ndarray) -> np.ndarray:
     return np.sqrt(np.einsum("...i,...i->...", vectors, vectors))
 
 
+def project_to_tangent(vectors: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """(h, 3) ``vectors`` with their component along the unit ``normals`` (h, 3) removed."""
+    return vectors - np.einsum("hi,hi->h", vectors, normals)[:, None] * normals
+
+
 def normalize_rows(vectors: np.ndarray, fallback=(0.0, 0.0, 1.0), tiny: float = 0.0) -> np.ndarray:
     """Rows scaled to unit length; rows of length ``<= tiny`` (or not finite) become ``fallback``."""
     vectors = np.asarray(vectors)
