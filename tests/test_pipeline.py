@@ -8,6 +8,7 @@ import pytest
 from pxr import Gf, Sdf, Usd, UsdGeom
 
 import usd_hairfield
+from usd_hairfield.groom.presets import MOUSE
 from usd_hairfield.schema import authoring, tokens
 from usd_scenes import define_mesh, new_stage, read_curves, sphere_asset
 
@@ -61,6 +62,11 @@ def test_curves_carry_every_primvar_with_one_value_per_hair(processed_sphere):
         assert len(data[name]) == hairs, name
         assert data[name + ":interpolation"] == "uniform", name
     assert set(data["hairType"]) <= {"guard", "awl", "auchene", "zigzag"}
+    # hairType and displayColor are indexed by the type id: every curve's name and colour is its type's.
+    names = np.array(["guard", "awl", "auchene", "zigzag"], dtype=object)
+    assert np.array_equal(data["hairType"], names[data["hairTypeId"]])
+    colors = np.array([{t.name: t.color for t in MOUSE}[name] for name in names], dtype=np.float32)
+    assert np.allclose(data["displayColor"], colors[data["hairTypeId"]])
     assert np.isfinite(data["points"]).all() and np.isfinite(data["widths"]).all()
     extent = np.asarray(data["curves"].GetExtentAttr().Get())
     assert np.all(extent[0] <= data["points"].min(0)) and np.all(extent[1] >= data["points"].max(0))

@@ -35,9 +35,11 @@ def curves_extent(points: np.ndarray, widths: np.ndarray) -> Vt.Vec3fArray:
     return Vt.Vec3fArray([Gf.Vec3f(*map(float, low)), Gf.Vec3f(*map(float, high))])
 
 
-def _uniform_primvar(primvars: UsdGeom.PrimvarsAPI, name: str, type_name, values):
+def _uniform_primvar(primvars: UsdGeom.PrimvarsAPI, name: str, type_name, values, indices=None):
     primvar = primvars.CreatePrimvar(name.removeprefix("primvars:"), type_name, UsdGeom.Tokens.uniform)
     primvar.Set(values)
+    if indices is not None:
+        primvar.SetIndices(indices)
     return primvar
 
 
@@ -61,11 +63,13 @@ def define_curves(stage: Usd.Stage, path: str, coat, mesh: TriMesh, *, st: np.nd
         set_curve_points(curves, coat.points, widths)
 
     primvars = UsdGeom.PrimvarsAPI(curves)
-    names = np.asarray(coat.type_names, dtype=object)
+    # The type's name and colour are indexed primvars (one value per type, the type id of every
+    # curve as the indices; SPEC §2.1: readers flatten them): a token per curve costs a registry
+    # lookup per curve, the indices are a copy of hairTypeId.
+    type_id = Vt.IntArray.FromNumpy(coat.type_id.astype(np.int32))
     _uniform_primvar(primvars, tokens.HAIR_TYPE, Sdf.ValueTypeNames.TokenArray,
-                     Vt.TokenArray(names[coat.type_id].tolist()))
-    _uniform_primvar(primvars, tokens.HAIR_TYPE_ID, Sdf.ValueTypeNames.IntArray,
-                     Vt.IntArray.FromNumpy(coat.type_id.astype(np.int32)))
+                     Vt.TokenArray(list(coat.type_names)), indices=type_id)
+    _uniform_primvar(primvars, tokens.HAIR_TYPE_ID, Sdf.ValueTypeNames.IntArray, type_id)
     face, corners, weights = root_binding(mesh, coat.root_triangle, coat.root_barycentric)
     _uniform_primvar(primvars, tokens.ROOT_FACE, Sdf.ValueTypeNames.IntArray, Vt.IntArray.FromNumpy(face))
     _uniform_primvar(primvars, tokens.ROOT_TRIANGLE, Sdf.ValueTypeNames.Int3Array,
@@ -74,9 +78,8 @@ def define_curves(stage: Usd.Stage, path: str, coat, mesh: TriMesh, *, st: np.nd
                      Vt.Vec3fArray.FromNumpy(weights))
     _uniform_primvar(primvars, tokens.ROOT_DIRECTION, Sdf.ValueTypeNames.Vector3fArray,
                      Vt.Vec3fArray.FromNumpy(coat.root_direction.astype(np.float32)))
-    colors = np.asarray(coat.type_colors, dtype=np.float32)[coat.type_id]
     _uniform_primvar(primvars, tokens.DISPLAY_COLOR, Sdf.ValueTypeNames.Color3fArray,
-                     Vt.Vec3fArray.FromNumpy(colors))
+                     Vt.Vec3fArray.FromNumpy(np.asarray(coat.type_colors, dtype=np.float32)), indices=type_id)
     if st is not None:
         root_st = np.einsum("hc,hcd->hd", coat.root_barycentric, st[coat.root_triangle]).astype(np.float32)
         _uniform_primvar(primvars, tokens.ST, Sdf.ValueTypeNames.TexCoord2fArray,
