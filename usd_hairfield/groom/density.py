@@ -128,6 +128,12 @@ class DensityField:
     probe_area: np.ndarray | None = None       # (k,) surface area each probe stands for
 
     @property
+    def uniform_per_triangle(self) -> bool:
+        """Whether the density is one value on every triangle (no blend, equal corners): regions,
+        constant and uniform primvars."""
+        return self.probe_tree is None and bool(np.all(self.corner.min(axis=1) == self.upper))
+
+    @property
     def expected_hairs(self) -> float:
         """The integral of the hard density over the skin (the blend keeps it within noise)."""
         return float(self.area_mm2 @ self.corner.mean(axis=1))

@@ -254,6 +254,12 @@ def _draw(density: DensityField, n: int, rng: np.random.Generator, triangles: np
     proposal = density.upper[triangles] * density.area_mm2[triangles]
     expected = density.area_mm2[triangles] @ density.corner[triangles].mean(axis=1)
     mesh = density.mesh
+    if density.uniform_per_triangle:
+        # The density is its upper bound on every triangle: proposals are the points, none is thinned.
+        tri = np.repeat(triangles, spread(n, proposal, rng))
+        bary = uniform_barycentric(rng, len(tri))
+        pos = np.einsum("ij,ijk->ik", bary, mesh.points[mesh.triangles[tri]])
+        return tri, bary, pos, density.upper[tri]
     parts, have = [], 0
     while have < n:
         # Thinning keeps about expected / Σ proposal of them: draw a little more than that.
