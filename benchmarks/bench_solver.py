@@ -1,9 +1,11 @@
 """Time the field stage (operators + Equation 1 + Whitney interpolation) on a subdivided icosphere.
 
-Usage: ``python benchmarks/bench_solver.py [--level 8] [--hairs 224339] [--vortex] [--direct]``.
-Level 8 has 1,310,720 triangles. A source sits at the north pole and a sink at the south pole; with
-``--vortex`` a counter-clockwise vortex on the equator is added (the split path's face solve), with
-``--direct`` the reference SuperLU solve is timed too (small levels only).
+Usage: ``python benchmarks/bench_solver.py [--level 8] [--hairs 224339] [--vortex] [--edges]
+[--direct] [--jacobi]``. Level 8 has 1,310,720 triangles. A source sits at the north pole and a sink
+at the south pole; with ``--vortex`` a counter-clockwise vortex on the equator is added (the split
+path's face solve); with ``--edges`` a zonal line of "along" edges (W = 10) circles the equator (the
+CG path); ``--direct`` times the reference SuperLU solve too (small levels only), ``--jacobi`` a
+Jacobi-preconditioned CG of Equation 1 from the same start, the edge CG's predecessor.
 """
 
 from __future__ import annotations
@@ -28,7 +30,9 @@ def main() -> int:
     parser.add_argument("--level", type=int, default=8)
     parser.add_argument("--hairs", type=int, default=224_339)
     parser.add_argument("--vortex", action="store_true")
+    parser.add_argument("--edges", action="store_true")
     parser.add_argument("--direct", action="store_true")
+    parser.add_argument("--jacobi", action="store_true")
     args = parser.parse_args()
 
     start = time.perf_counter()
@@ -44,10 +48,15 @@ def main() -> int:
         centroid = points[faces].mean(axis=1)
         constraints.triangle[np.argmax(centroid[:, 0])] = 1.0
 
-    methods = ["split", "direct"] if args.direct else ["split"]
+    if args.edges:
+        _equator_line(mesh, constraints)
+    methods = ["cg" if args.edges else "split"] + ["direct"] * args.direct + ["jacobi"] * args.jacobi
     for method in methods:
         start = time.perf_counter()
-        one_form, unconstrained = solve_one_form(mesh, constraints, method=method)
+        if method == "jacobi":
+            one_form, unconstrained = _jacobi_cg(mesh, constraints), ()
+        else:
+            one_form, unconstrained = solve_one_form(mesh, constraints, method=method)
         solved = time.perf_counter()
         field = interpolate_field(mesh, one_form, unconstrained)
         interpolated = time.perf_counter()
@@ -60,6 +69,31 @@ def main() -> int:
               f"{interpolated - solved:5.2f} s, {args.hairs} directions {sampled - interpolated:5.2f} s, "
               f"field stage total {sampled - start:6.2f} s")
     return 0
+
+
+def _equator_line(mesh, constraints) -> None:
+    """W = 10 on the edges along the equator (within 0.6 edge lengths of it), +1 eastwards."""
+    p = mesh.points[mesh.edges]
+    tangent = p[:, 1] - p[:, 0]
+    length = np.linalg.norm(tangent, axis=1)
+    east = np.cross([0.0, 0.0, 1.0], p.mean(axis=1))
+    along = np.einsum("ij,ij->i", tangent / length[:, None], east / np.linalg.norm(east, axis=1)[:, None])
+    on = (np.abs(p[:, :, 2]).max(axis=1) < 0.6 * length.mean()) & (np.abs(along) > 0.7)
+    constraints.edge_weight[on] = 10.0
+    constraints.edge_value[on] = np.sign(along[on])
+    print(f"{on.sum()} edge constraints on the equator")
+
+
+def _jacobi_cg(mesh, constraints) -> np.ndarray:
+    from scipy.sparse.linalg import LinearOperator, cg
+
+    from usd_hairfield.field import solve
+
+    A, rhs = solve.equation1(mesh, constraints)
+    diagonal = A.diagonal()
+    x, info = cg(A, rhs, x0=solve.solve_split(mesh, constraints), rtol=solve.EDGE_CG_RTOL,
+                 maxiter=20_000, M=LinearOperator(A.shape, matvec=lambda r: r / diagonal, dtype=np.float64))
+    return x
 
 
 if __name__ == "__main__":

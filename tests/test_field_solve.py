@@ -7,6 +7,7 @@ from scipy.spatial import cKDTree
 from meshes import grid_plane, icosphere, merged, torus, uv_sphere
 from usd_hairfield.errors import ConstraintError
 from usd_hairfield.field import FieldConstraints, dec, solve_field, solve_one_form
+from usd_hairfield.field import solve
 from usd_hairfield.field.interpolate import tangent_fallback
 from usd_hairfield.mesh import geometry
 from usd_hairfield.mesh.topology import build_trimesh
@@ -245,6 +246,51 @@ def test_cg_path_matches_the_direct_solve_with_edge_constraints():
     reference = solve_field(mesh, constraints, method="direct").directions(mesh, triangle, barycentric)
     iterative = solve_field(mesh, constraints, method="cg").directions(mesh, triangle, barycentric)
     assert angles(iterative, reference).max() < 0.5
+
+
+def _equator_edges(mesh):
+    """The edges lying on the z = 0 circle(s), valued +1 when they run eastwards (about +z)."""
+    p = mesh.points[mesh.edges]
+    on = (np.abs(p[:, :, 2]) < 1e-9).all(axis=1)
+    east = np.cross([0.0, 0.0, 1.0], p.mean(axis=1))
+    sign = np.sign(np.einsum("ij,ij->i", p[:, 1] - p[:, 0], east))
+    return on * sign, 10.0 * on
+
+
+def test_edge_cg_matches_the_direct_solve_on_a_torus():
+    # Genus 1: the preconditioner's gradient and curl parts miss the two harmonic forms, which the
+    # Jacobi part and the outer iteration must still find.
+    mesh = torus(48, 24)
+    value, weight = _equator_edges(mesh)
+    assert weight.sum() > 0
+    vertex = np.zeros(mesh.n_points)
+    vertex[np.argmax(mesh.points[:, 0])], vertex[np.argmin(mesh.points[:, 0])] = -1.0, 1.0
+    constraints = constraints_for(mesh, vertex=vertex, edge_value=value, edge_weight=weight)
+    triangle, barycentric, _ = random_points(mesh)
+    reference = solve_field(mesh, constraints, method="direct").directions(mesh, triangle, barycentric)
+    iterative = solve_field(mesh, constraints, method="cg").directions(mesh, triangle, barycentric)
+    assert angles(iterative, reference).max() < 0.5
+
+
+def test_edge_cg_iterations_do_not_grow_with_the_resolution():
+    # Jacobi CG needed 187 → 356 iterations from level 4 to 5 (and ~1200 at level 7); the split-based
+    # preconditioner keeps the count about constant (11 at both here).
+    counts = []
+    for level in (3, 5):
+        mesh = icosphere(level)
+        p = mesh.points[mesh.edges]
+        length = np.linalg.norm(p[:, 1] - p[:, 0], axis=1)
+        east = np.cross([0.0, 0.0, 1.0], p.mean(axis=1))
+        along = np.einsum("ij,ij->i", (p[:, 1] - p[:, 0]) / length[:, None],
+                          east / np.linalg.norm(east, axis=1)[:, None])
+        on = (np.abs(p[:, :, 2]).max(axis=1) < 0.6 * length.mean()) & (np.abs(along) > 0.7)
+        constraints = constraints_for(mesh, vertex=poles(mesh), edge_value=on * np.sign(along),
+                                      edge_weight=10.0 * on)
+        one_form, iterations = solve._edge_cg(mesh, constraints)
+        reference = solve.solve_direct(mesh, constraints)
+        assert np.linalg.norm(one_form - reference) < 1e-5 * np.linalg.norm(reference)
+        counts.append(iterations)
+    assert max(counts) <= 20, counts
 
 
 def test_wrong_constraint_sizes_are_a_clear_error():

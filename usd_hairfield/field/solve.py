@@ -49,13 +49,18 @@ Methods
     (on genus > 0 its harmonic part is ⋆1-orthogonal rather than Euclidean-orthogonal to the
     harmonic forms, a small difference). The scalar problems use CG with a smoothed-aggregation
     multigrid preconditioner: 1.3M triangles with a source and a sink in about 5 s on 2 cores.
-``"cg"``      Conjugate gradients on Equation 1 (Jacobi preconditioner) started from the split solution
-    of the vertex and triangle constraints, so only the edges' pull has to be iterated.
+``"cg"``      Flexible conjugate gradients on Equation 1 started from the split solution of the vertex
+    and triangle constraints, preconditioned by M's inverse in the split's terms (two scalar solves
+    for the gradient part, two for the curl part, the harmonic forms exactly, Jacobi for the rest), so
+    the iteration count does not grow with the resolution (see :func:`_edge_cg`).
 """
 
 from __future__ import annotations
 
 import logging
+import os
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import sparse
@@ -77,9 +82,10 @@ REGULARISATION = 1e-10
 #: above :data:`SPLIT_MIN_EDGES`: there it equals the direct solve exactly.
 DIRECT_MAX_EDGES = 40_000
 SPLIT_MIN_EDGES = 5_000
-#: With edge constraints the direct solve is used up to this size; beyond it Jacobi CG started from
-#: the split solution is faster (2 cores, icospheres with a source and a line of edges: 30k edges
-#: direct 0.82 s, CG 0.42 s; 123k edges direct 8.4 s, CG 1.7 s; 491k edges CG 16 s).
+#: With edge constraints the direct solve is used up to this size; beyond it the edge CG is faster
+#: (2 shared cores, icospheres with a source, a sink and a line of edges on the equator,
+#: ``benchmarks/bench_solver.py --edges``: 30k edges direct 0.66 s, CG 0.46 s; 491k edges CG 5.8–6.3 s
+#: where Jacobi CG took 16 s; 1.97M edges CG 33 s).
 DIRECT_MAX_EDGES_WITH_EDGE_CONSTRAINTS = 10_000
 #: Multigrid levels stop coarsening at this many unknowns (solved densely).
 COARSE_SIZE = 1500
@@ -88,9 +94,18 @@ SMOOTHING_SWEEPS = 2
 MAX_CG_ITERATIONS = 2000
 #: Relative residual at which the iterative solves stop.
 CG_RTOL = 1e-9
+#: ... and the scalar solves inside the edge CG's preconditioner (looser costs more outer iterations:
+#: 1e-1 takes 19 where 1e-2 takes 11, for as many multigrid cycles in all).
+INNER_RTOL = 1e-2
 #: ... and the CG of Equation 1 with edge constraints: against the direct solve at 123k edges the
 #: directions differ by 0.001° (median) and 0.07° (max) at 1e-7, 0.0° at 1e-9 for 1.4× the time.
 EDGE_CG_RTOL = 1e-7
+#: The edge CG's preconditioner solves the harmonic forms exactly up to this many of them (two scalar
+#: solves each to find them); beyond it they are left to the iteration.
+MAX_HARMONIC_FORMS = 16
+#: Threads of the split's set-up and of the edge CG's preconditioner (vertex and triangle problems
+#: side by side).
+SOLVE_THREADS = min(2, os.cpu_count() or 1)
 #: The positive clamp of ⋆1 in the split's particular solution, relative to the mean |⋆1|.
 STAR1_FLOOR = 0.05
 
@@ -160,24 +175,28 @@ def solve_direct(mesh: TriMesh, constraints: FieldConstraints) -> np.ndarray:
     return splu(A.tocsc(), permc_spec="COLAMD").solve(rhs)
 
 
-def _grounded_solve(A: sparse.csr_matrix, rhs: np.ndarray, ground: np.ndarray, points: np.ndarray,
-                    spacing: float) -> np.ndarray:
-    """Solve a PSD system whose kernel is the constants on some groups of unknowns.
+def _grounded_solver(A: sparse.csr_matrix, ground: np.ndarray, points: np.ndarray, spacing: float):
+    """A solver for a PSD system whose kernel is the constants on some groups of unknowns.
 
-    ``ground`` holds one unknown of each such group (its rhs must sum to 0 over the group). Adding to
+    ``ground`` holds one unknown of each such group (a rhs must sum to 0 over the group). Adding to
     their diagonal makes the matrix definite without changing the solution up to a constant per group:
     the group's rows sum to zero, so the grounded unknown ends up 0. ``points`` (k, 3) and ``spacing``
     (scene units) place the unknowns for the multigrid preconditioner.
+
+    Returns ``solve(rhs, rtol) -> x``: CG preconditioned by a multigrid V-cycle.
     """
     scale = max(np.abs(A.diagonal()).mean(), np.finfo(np.float64).tiny)
     shift = np.zeros(A.shape[0])
     shift[ground] = scale
     A = (A + sparse.diags(shift)).tocsr()
-    precondition = _multigrid(A, points, spacing)
-    x, info = cg(A, rhs, rtol=CG_RTOL, maxiter=MAX_CG_ITERATIONS,
-                 M=LinearOperator(A.shape, matvec=precondition, dtype=np.float64))
-    _warn_unconverged(info)
-    return x
+    precondition = LinearOperator(A.shape, matvec=_multigrid(A, points, spacing), dtype=np.float64)
+
+    def solve(rhs: np.ndarray, rtol: float) -> np.ndarray:
+        x, info = cg(A, rhs, rtol=rtol, maxiter=MAX_CG_ITERATIONS, M=precondition)
+        _warn_unconverged(info)
+        return x
+
+    return solve
 
 
 def _multigrid(A: sparse.csr_matrix, points: np.ndarray, spacing: float):
@@ -241,58 +260,179 @@ def _graph_groups(A: sparse.csr_matrix) -> tuple[np.ndarray, int]:
     return groups, n_groups
 
 
+@dataclass(frozen=True, eq=False)
+class _ScalarProblems:
+    """The split's two scalar problems on one mesh, with their solvers (also the edge CG's preconditioner).
+
+    The vertex problem is the cotangent Laplacian ``L = d0ᵀ ⋆1 d0``; the triangle problem is
+    ``K = d1 D d1ᵀ`` on the valid triangles, with ``D`` the positive clamp of ⋆1⁻¹.
+    """
+
+    d0: sparse.csr_matrix
+    star0: np.ndarray
+    star1: np.ndarray
+    vertex_groups: np.ndarray            # (n,) connected group of every point in L's graph
+    solve_vertex: object                 # solve(rhs, rtol) for L
+    d1: sparse.csr_matrix                # rows of the valid triangles only
+    valid: np.ndarray                    # (m,) bool
+    areas: np.ndarray                    # (m_valid,) areas of the valid triangles
+    inverse_star1: np.ndarray            # (e,) D
+    triangle_groups: np.ndarray          # (m_valid,) connected group of every valid triangle in K's graph
+    open_group: np.ndarray               # (groups,) bool, the group has a boundary (K is definite there)
+    solve_triangle: object               # solve(rhs, rtol) for K, None when no triangle problem is built
+
+
+def _scalar_problems(mesh: TriMesh, with_triangles: bool) -> _ScalarProblems:
+    areas = geometry.triangle_areas(mesh)
+    valid = geometry.valid_triangles(mesh, areas)
+    star0, star1 = dec.star0(mesh, areas), dec.star1(mesh, valid)
+    D0 = dec.d0(mesh)
+    spacing = float(np.linalg.norm(D0 @ mesh.points, axis=1).mean())      # mean edge length
+    D1 = dec.d1(mesh)[np.flatnonzero(valid)]
+    floor = STAR1_FLOOR * max(np.abs(star1).mean(), np.finfo(np.float64).tiny)
+    D = 1.0 / np.maximum(star1, floor)
+
+    def triangle_problem():
+        K = (D1 @ sparse.diags(D) @ D1.T).tocsr()
+        groups, n_groups = _graph_groups(K)
+        uses = np.bincount(mesh.tri_edges[valid].ravel(), minlength=mesh.n_edges)
+        open_group = np.zeros(n_groups, dtype=bool)
+        open_group[groups[(uses[mesh.tri_edges[valid]] == 1).any(axis=1)]] = True
+        first = np.unique(groups, return_index=True)[1]
+        centroids = mesh.points[mesh.triangles[valid]].mean(axis=1)
+        return groups, open_group, _grounded_solver(K, first[~open_group], centroids, 0.6 * spacing)
+
+    with ThreadPoolExecutor(SOLVE_THREADS) as threads:
+        # The two hierarchies are built side by side (the sparse products release the GIL).
+        triangles = threads.submit(triangle_problem) if with_triangles else None
+        L = dec.cotangent_laplacian(mesh, star1)
+        vertex_groups, _ = _graph_groups(L)
+        solve_vertex = _grounded_solver(L, np.unique(vertex_groups, return_index=True)[1], mesh.points,
+                                        spacing)
+        triangle_groups, open_group, solve_triangle = (
+            triangles.result() if triangles else (np.zeros(0, np.int64), np.zeros(0, bool), None))
+    return _ScalarProblems(D0, star0, star1, vertex_groups, solve_vertex, D1, valid, areas[valid], D,
+                           triangle_groups, open_group, solve_triangle)
+
+
+def _remove_group_means(values: np.ndarray, groups: np.ndarray, weights: np.ndarray,
+                        keep: np.ndarray | None = None) -> np.ndarray:
+    """``values`` minus their ``weights``-weighted mean over each group (not over groups in ``keep``)."""
+    n = int(groups.max(initial=-1)) + 1
+    mean = np.bincount(groups, weights=weights * values, minlength=n) / np.bincount(groups, weights=weights,
+                                                                                   minlength=n)
+    if keep is not None:
+        mean[keep] = 0.0
+    return values - mean[groups]
+
+
+def _split(mesh: TriMesh, constraints: FieldConstraints, problems: _ScalarProblems) -> np.ndarray:
+    c1 = np.zeros(mesh.n_edges)
+    triangle = np.where(problems.valid, constraints.triangle, 0.0)[problems.valid]
+    if np.any(triangle != 0):
+        # A closed group cannot hold a net circulation: remove its area-weighted mean (as Eq. 1 does).
+        density = _remove_group_means(triangle / problems.areas, problems.triangle_groups, problems.areas,
+                                      keep=problems.open_group)
+        gamma = problems.solve_triangle(density * problems.areas, CG_RTOL)
+        c1 = problems.inverse_star1 * (problems.d1.T @ gamma)
+    vertex = np.asarray(constraints.vertex, dtype=np.float64)
+    rhs = (_remove_group_means(vertex / problems.star0, problems.vertex_groups, problems.star0) * problems.star0
+           - problems.d0.T @ (problems.star1 * c1))
+    return c1 + problems.d0 @ problems.solve_vertex(rhs, CG_RTOL)
+
+
 def solve_split(mesh: TriMesh, constraints: FieldConstraints) -> np.ndarray:
     """(e,) the 1-form of vertex and triangle constraints from two scalar Poisson solves.
 
     Edge constraints are ignored here (``solve_cg`` adds them); see the module docstring.
     """
-    areas = geometry.triangle_areas(mesh)
-    valid = geometry.valid_triangles(mesh, areas)
-    star0, star1 = dec.star0(mesh, areas), dec.star1(mesh, valid)
-    D0 = dec.d0(mesh)
-    c1 = np.zeros(mesh.n_edges)
-    spacing = float(np.linalg.norm(D0 @ mesh.points, axis=1).mean())      # mean edge length
-
-    triangle = np.where(valid, constraints.triangle, 0.0)
-    if np.any(triangle != 0):
-        D1 = dec.d1(mesh)[np.flatnonzero(valid)]
-        floor = STAR1_FLOOR * max(np.abs(star1).mean(), np.finfo(np.float64).tiny)
-        D = 1.0 / np.maximum(star1, floor)
-        K = (D1 @ sparse.diags(D) @ D1.T).tocsr()
-        groups, n_groups = _graph_groups(K)
-        # A closed group cannot hold a net circulation: remove its area-weighted mean (as Eq. 1 does).
-        uses = np.bincount(mesh.tri_edges[valid].ravel(), minlength=mesh.n_edges)
-        open_group = np.zeros(n_groups, dtype=bool)
-        open_group[groups[(uses[mesh.tri_edges[valid]] == 1).any(axis=1)]] = True
-        a = areas[valid]
-        r = triangle[valid]
-        mean = np.bincount(groups, weights=r, minlength=n_groups) / np.bincount(groups, weights=a,
-                                                                                minlength=n_groups)
-        r = r - np.where(open_group, 0.0, mean)[groups] * a
-        first = np.unique(groups, return_index=True)[1]
-        centroids = mesh.points[mesh.triangles[valid]].mean(axis=1)
-        gamma = _grounded_solve(K, r, first[~open_group], centroids, 0.6 * spacing)
-        c1 = D * (D1.T @ gamma)
-
-    L = dec.cotangent_laplacian(mesh, star1)
-    groups, n_groups = _graph_groups(L)
-    vertex = np.asarray(constraints.vertex, dtype=np.float64)
-    mean = np.bincount(groups, weights=vertex, minlength=n_groups) / np.bincount(groups, weights=star0,
-                                                                                 minlength=n_groups)
-    rhs = vertex - mean[groups] * star0 - D0.T @ (star1 * c1)
-    ground = np.unique(groups, return_index=True)[1]
-    return c1 + D0 @ _grounded_solve(L, rhs, ground, mesh.points, spacing)
+    triangle = np.asarray(constraints.triangle)
+    with_triangles = bool(np.any(triangle[geometry.valid_triangles(mesh)] != 0))
+    return _split(mesh, constraints, _scalar_problems(mesh, with_triangles))
 
 
 def solve_cg(mesh: TriMesh, constraints: FieldConstraints) -> np.ndarray:
-    """(e,) Equation 1 by Jacobi-preconditioned CG, started from :func:`solve_split`."""
+    """(e,) Equation 1 by preconditioned flexible CG, started from :func:`solve_split`."""
+    return _edge_cg(mesh, constraints)[0]
+
+
+def _edge_cg(mesh: TriMesh, constraints: FieldConstraints) -> tuple[np.ndarray, int]:
+    """Equation 1 with edge constraints: ``(one_form, iterations)``.
+
+    The preconditioner is M's own inverse in the split's terms, plus Jacobi for the rest (the edges'
+    penalty, harmonic forms). On a sphere or disc every 1-form is ``d0 α + D d1ᵀ β`` and the two parts
+    are M-orthogonal (``d1 d0 = 0``), with ``d0ᵀ M d0 = L ⋆0⁻¹ L`` and ``(D d1ᵀ)ᵀ M (D d1ᵀ) = K ⋆2 K``
+    when D = ⋆1⁻¹; so ``M⁻¹ = d0 L⁻¹ ⋆0 L⁻¹ d0ᵀ + D d1ᵀ K⁻¹ ⋆2⁻¹ K⁻¹ d1 D``. Each L⁻¹ and K⁻¹ is a
+    loose multigrid CG (``INNER_RTOL``), so the preconditioner varies a little from one application
+    to the next and the outer CG is the flexible (Polak–Ribière) one. Its iteration count does not
+    grow with the resolution (9–11 from 30k to 491k edges, against 356–1193 for Jacobi CG).
+    """
     A, rhs = equation1(mesh, constraints)
+    problems = _scalar_problems(mesh, with_triangles=True)
+    x = _split(mesh, constraints, problems)
     diagonal = A.diagonal()
-    jacobi = LinearOperator(A.shape, matvec=lambda x: x / diagonal, dtype=np.float64)
-    x, info = cg(A, rhs, x0=solve_split(mesh, constraints), rtol=EDGE_CG_RTOL,
-                 maxiter=MAX_CG_ITERATIONS, M=jacobi)
-    _warn_unconverged(info)
-    return x
+    D, D0, D1 = problems.inverse_star1, problems.d0, problems.d1
+    count = harmonic_form_count(mesh)
+    # M vanishes on the harmonic forms, where only the edges' (weak) pull and the regularisation hold
+    # the solution: without them in the preconditioner CG stops on the residual far from the answer.
+    harmonic = _harmonic_basis(problems, count) if 0 < count <= MAX_HARMONIC_FORMS else np.zeros((len(x), 0))
+    harmonic_matrix = harmonic.T @ (A @ harmonic)
+
+    def gradient_part(r: np.ndarray) -> np.ndarray:
+        alpha = _remove_group_means(problems.solve_vertex(D0.T @ r, INNER_RTOL), problems.vertex_groups,
+                                    problems.star0)
+        return D0 @ problems.solve_vertex(problems.star0 * alpha, INNER_RTOL)
+
+    def curl_part(r: np.ndarray) -> np.ndarray:
+        beta = _remove_group_means(problems.solve_triangle(D1 @ (D * r), INNER_RTOL),
+                                   problems.triangle_groups, problems.areas, keep=problems.open_group)
+        return D * (D1.T @ problems.solve_triangle(problems.areas * beta, INNER_RTOL))
+
+    with ThreadPoolExecutor(SOLVE_THREADS) as threads:
+        def precondition(r: np.ndarray) -> np.ndarray:
+            # The two parts are independent scalar solves; scipy's sparse products release the GIL.
+            curl = threads.submit(curl_part, r)
+            out = r / diagonal + gradient_part(r)
+            if harmonic.shape[1]:
+                out += harmonic @ np.linalg.solve(harmonic_matrix, harmonic.T @ r)
+            return out + curl.result()
+
+        return _flexible_cg(A, rhs, x, precondition)
+
+
+def _flexible_cg(A: sparse.csr_matrix, rhs: np.ndarray, x: np.ndarray, precondition) -> tuple[np.ndarray, int]:
+    """Flexible (Polak–Ribière) preconditioned CG from ``x`` to ``EDGE_CG_RTOL``: ``(x, iterations)``."""
+    goal = EDGE_CG_RTOL * np.linalg.norm(rhs)
+    r = rhs - A @ x
+    z = precondition(r)
+    p, rz = z.copy(), r @ z
+    for iteration in range(1, MAX_CG_ITERATIONS + 1):
+        Ap = A @ p
+        step = rz / (p @ Ap)
+        x += step * p
+        r_next = r - step * Ap
+        if np.linalg.norm(r_next) <= goal:
+            return x, iteration
+        z_next = precondition(r_next)
+        p = z_next + (r_next @ (z_next - z)) / rz * p
+        r, z, rz = r_next, z_next, r_next @ z_next
+    _warn_unconverged(MAX_CG_ITERATIONS)
+    return x, MAX_CG_ITERATIONS
+
+
+def _harmonic_basis(problems: _ScalarProblems, count: int) -> np.ndarray:
+    """(e, count) orthonormal harmonic 1-forms: random 1-forms without their coexact and exact parts.
+
+    Removing ``D d1ᵀ β`` (``K β = d1 ω``) leaves ``d1 h = 0`` whatever D is, and then removing
+    ``d0 α`` (``L α = d0ᵀ ⋆1 h``) leaves ``d0ᵀ ⋆1 h = 0`` too: exactly M's kernel (to the solves'
+    tolerance).
+    """
+    forms = np.random.default_rng(0).standard_normal((problems.d0.shape[0], count))
+    for k in range(count):
+        h = forms[:, k]
+        h -= problems.inverse_star1 * (problems.d1.T @ problems.solve_triangle(problems.d1 @ h, CG_RTOL))
+        h -= problems.d0 @ problems.solve_vertex(problems.d0.T @ (problems.star1 * h), CG_RTOL)
+    return np.linalg.qr(forms)[0]
 
 
 def _warn_unconverged(info: int) -> None:
@@ -303,10 +443,10 @@ def _warn_unconverged(info: int) -> None:
             "the hair directions are approximate", info)
 
 
-def has_harmonic_forms(mesh: TriMesh) -> bool:
-    """Whether some connected piece carries harmonic 1-forms (Euler characteristic V − E + F < 1).
+def harmonic_form_count(mesh: TriMesh) -> int:
+    """How many independent harmonic 1-forms the mesh carries, from each piece's Euler characteristic.
 
-    A closed piece has 2g of them (χ = 2 − 2g), a piece with b boundary loops 2g + b − 1
+    A closed piece has 2g of them (χ = V − E + F = 2 − 2g), a piece with b boundary loops 2g + b − 1
     (χ = 2 − 2g − b): only spheres (χ = 2) and discs (χ = 1) have none.
     """
     component = mesh.vertex_component
@@ -317,7 +457,15 @@ def has_harmonic_forms(mesh: TriMesh) -> bool:
     edges = np.bincount(component[mesh.edges[:, 0]], minlength=k)
     faces = np.bincount(component[mesh.triangles[:, 0]], minlength=k)
     chi = vertices - edges + faces
-    return bool(np.any(chi[faces > 0] < 1))
+    uses = np.bincount(mesh.tri_edges.ravel(), minlength=mesh.n_edges)
+    bounded = np.bincount(component[mesh.edges[uses == 1, 0]], minlength=k) > 0
+    count = np.where(bounded, 1 - chi, 2 - chi)
+    return int(np.clip(count[faces > 0], 0, None).sum())
+
+
+def has_harmonic_forms(mesh: TriMesh) -> bool:
+    """Whether some connected piece carries harmonic 1-forms (is neither a sphere nor a disc)."""
+    return harmonic_form_count(mesh) > 0
 
 
 def solve_one_form(mesh: TriMesh, constraints: FieldConstraints, *, method: str = "auto"
