@@ -152,9 +152,9 @@ class TangentField:
         elif np.shape(normals) != barycentric.shape:
             raise InputError(f"{len(barycentric)} points but normals of shape {np.shape(normals)}")
         corner_index = mesh.triangles[triangle]                          # (h, 3)
-        # Lengths per mesh point, then gathered: cheaper than per hair corner.
-        lengths = geometry.row_norms(self.vertex_vectors)
-        tiny = VANISHING_FRACTION * lengths[corner_index].max(axis=1, initial=0.0)
+        # The longest corner vector per triangle, then gathered: cheaper than per point's corners.
+        longest = geometry.row_norms(self.vertex_vectors)[mesh.triangles].max(axis=1, initial=0.0)
+        tiny = VANISHING_FRACTION * longest[triangle]
         vectors = geometry.project_to_tangent(np.einsum("hk,hki->hi", barycentric, self.vertex_vectors[corner_index]),
                            normals)
         vanished = geometry.row_norms(vectors) <= tiny

@@ -256,9 +256,13 @@ def _draw(density: DensityField, n: int, rng: np.random.Generator, triangles: np
     mesh = density.mesh
     if density.uniform_per_triangle:
         # The density is its upper bound on every triangle: proposals are the points, none is thinned.
-        tri = np.repeat(triangles, spread(n, proposal, rng))
-        bary = uniform_barycentric(rng, len(tri))
-        pos = np.einsum("ij,ijk->ik", bary, mesh.points[mesh.triangles[tri]])
+        local = np.repeat(np.arange(len(triangles)), spread(n, proposal, rng))
+        bary = uniform_barycentric(rng, len(local))
+        # Corners per triangle, then gathered once per point (many points share a triangle here).
+        corners = mesh.points[mesh.triangles[triangles]] if len(triangles) < len(local) else None
+        tri = triangles[local]
+        pos = np.einsum("ij,ijk->ik", bary, corners[local] if corners is not None
+                        else mesh.points[mesh.triangles[tri]])
         return tri, bary, pos, density.upper[tri]
     parts, have = [], 0
     while have < n:
