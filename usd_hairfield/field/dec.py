@@ -55,10 +55,10 @@ def corner_cotangents(mesh: TriMesh, valid: np.ndarray | None = None) -> np.ndar
     """(m, 3) cotangent of the angle at each triangle corner, 0 on degenerate triangles (dimensionless)."""
     areas = geometry.triangle_areas(mesh)
     valid = geometry.valid_triangles(mesh, areas) if valid is None else valid
-    p = mesh.points[mesh.triangles]
-    a = p[:, [1, 2, 0]] - p                      # corner k → corner k+1
-    b = p[:, [2, 0, 1]] - p                      # corner k → corner k+2
-    dot = np.einsum("tki,tki->tk", a, b)
+    p = geometry.triangle_corners(mesh)
+    # Corner k: (p[k+1] − p[k]) · (p[k+2] − p[k]), column by column (no (m, 3, 3) temporaries).
+    dot = np.stack([np.einsum("ti,ti->t", p[(k + 1) % 3] - p[k], p[(k + 2) % 3] - p[k]) for k in range(3)],
+                   axis=1)
     # |a × b| is twice the triangle's area at every corner
     double_area = np.broadcast_to(2.0 * areas[:, None], dot.shape)
     return np.divide(dot, double_area, out=np.zeros_like(dot), where=valid[:, None] & (double_area > 0))
@@ -117,14 +117,16 @@ def cotangent_laplacian(mesh: TriMesh, weights: np.ndarray | None = None) -> spa
     return (D0.T @ sparse.diags(weights) @ D0).tocsr()
 
 
-def hodge_laplacian1(mesh: TriMesh) -> sparse.csr_matrix:
+def hodge_laplacian1(mesh: TriMesh, stars: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+                     ) -> sparse.csr_matrix:
     """(e, e) ``M = d1ᵀ ⋆2 d1 + ⋆1 d0 ⋆0⁻¹ d0ᵀ ⋆1``, the weak Hodge Laplacian of Fisher et al. (Eq. 1).
 
     Both terms have the form ``Bᵀ D B`` with ``D ≥ 0``, so M is PSD whatever the signs of ⋆1.
-    Units: 1 / scene units².
+    ``stars`` is ``(star0, star1, star2)`` when the caller has them already. Units: 1 / scene units².
     """
-    areas = geometry.triangle_areas(mesh)
+    if stars is None:
+        areas = geometry.triangle_areas(mesh)
+        stars = star0(mesh, areas), star1(mesh), star2(mesh, areas)
     D1 = d1(mesh)
-    B = sparse.diags(star1(mesh)) @ d0(mesh)
-    return (D1.T @ sparse.diags(star2(mesh, areas)) @ D1
-            + B @ sparse.diags(1.0 / star0(mesh, areas)) @ B.T).tocsr()
+    B = sparse.diags(stars[1]) @ d0(mesh)
+    return (D1.T @ sparse.diags(stars[2]) @ D1 + B @ sparse.diags(1.0 / stars[0]) @ B.T).tocsr()

@@ -84,8 +84,8 @@ DIRECT_MAX_EDGES = 40_000
 SPLIT_MIN_EDGES = 5_000
 #: With edge constraints the direct solve is used up to this size; beyond it the edge CG is faster
 #: (2 shared cores, icospheres with a source, a sink and a line of edges on the equator,
-#: ``benchmarks/bench_solver.py --edges``: 30k edges direct 0.66 s, CG 0.46 s; 491k edges CG 5.8–6.3 s
-#: where Jacobi CG took 16 s; 1.97M edges CG 33 s).
+#: ``benchmarks/bench_solver.py --edges``: 30k edges direct 0.63 s, CG 0.52 s; 491k edges CG 4.7 s
+#: where Jacobi CG took 16 s; 1.97M edges CG 26 s, Jacobi CG over a minute).
 DIRECT_MAX_EDGES_WITH_EDGE_CONSTRAINTS = 10_000
 #: Multigrid levels stop coarsening at this many unknowns (solved densely).
 COARSE_SIZE = 1500
@@ -158,15 +158,42 @@ def edge_penalty(mesh: TriMesh, constraints: FieldConstraints) -> tuple[np.ndarr
 
 def equation1(mesh: TriMesh, constraints: FieldConstraints) -> tuple[sparse.csr_matrix, np.ndarray]:
     """The regularised system matrix ``M + Zᵀ W Z + εI`` (e × e, CSR) and right-hand side (e,)."""
+    stars, weight, rhs = _equation1_terms(mesh, constraints)
+    M = dec.hodge_laplacian1(mesh, stars)
+    shift = REGULARISATION * max(M.diagonal().mean(), np.finfo(np.float64).tiny)
+    return (M + sparse.diags(weight + shift)).tocsr(), rhs
+
+
+def _equation1_operator(mesh: TriMesh, constraints: FieldConstraints):
+    """Equation 1 as products with the DEC operators, never assembled (for CG: at 2M edges the
+    assembly costs 5 s and a product with the assembled matrix more than these four sparse ones).
+
+    Returns ``(matvec, diagonal, rhs)``; the diagonal is M's own, term by term.
+    """
+    (star0, star1, star2), weight, rhs = _equation1_terms(mesh, constraints)
+    D0, D1 = dec.d0(mesh), dec.d1(mesh)
+    D0T, D1T = D0.T.tocsr(), D1.T.tocsr()
+    # (d1ᵀ ⋆2 d1)_ee sums ⋆2 over the edge's triangles; (⋆1 d0 ⋆0⁻¹ d0ᵀ ⋆1)_ee = ⋆1² (1/⋆0 at both ends).
+    diagonal = (np.bincount(mesh.tri_edges.ravel(), weights=np.repeat(star2, 3), minlength=mesh.n_edges)
+                + star1 ** 2 * (1.0 / star0[mesh.edges]).sum(axis=1))
+    shift = REGULARISATION * max(diagonal.mean(), np.finfo(np.float64).tiny)
+    diagonal = diagonal + weight + shift
+
+    def matvec(x: np.ndarray) -> np.ndarray:
+        return (D1T @ (star2 * (D1 @ x)) + star1 * (D0 @ ((D0T @ (star1 * x)) / star0))
+                + (weight + shift) * x)
+
+    return matvec, diagonal, rhs
+
+
+def _equation1_terms(mesh: TriMesh, constraints: FieldConstraints):
+    """``((⋆0, ⋆1, ⋆2), edge weights, right-hand side)`` of Equation 1."""
     areas = geometry.triangle_areas(mesh)
     star0, star1, star2 = dec.star0(mesh, areas), dec.star1(mesh), dec.star2(mesh, areas)
     weight, target = edge_penalty(mesh, constraints)
-    M = dec.hodge_laplacian1(mesh)
-    shift = REGULARISATION * max(M.diagonal().mean(), np.finfo(np.float64).tiny)
-    A = (M + sparse.diags(weight + shift)).tocsr()
     rhs = (star1 * (dec.d0(mesh) @ (constraints.vertex / star0))
            + dec.d1(mesh).T @ (star2 * constraints.triangle) + weight * target)
-    return A, rhs
+    return (star0, star1, star2), weight, rhs
 
 
 def solve_direct(mesh: TriMesh, constraints: FieldConstraints) -> np.ndarray:
@@ -367,16 +394,15 @@ def _edge_cg(mesh: TriMesh, constraints: FieldConstraints) -> tuple[np.ndarray, 
     to the next and the outer CG is the flexible (Polak–Ribière) one. Its iteration count does not
     grow with the resolution (9–11 from 30k to 491k edges, against 356–1193 for Jacobi CG).
     """
-    A, rhs = equation1(mesh, constraints)
+    A, diagonal, rhs = _equation1_operator(mesh, constraints)
     problems = _scalar_problems(mesh, with_triangles=True)
     x = _split(mesh, constraints, problems)
-    diagonal = A.diagonal()
     D, D0, D1 = problems.inverse_star1, problems.d0, problems.d1
     count = harmonic_form_count(mesh)
     # M vanishes on the harmonic forms, where only the edges' (weak) pull and the regularisation hold
     # the solution: without them in the preconditioner CG stops on the residual far from the answer.
     harmonic = _harmonic_basis(problems, count) if 0 < count <= MAX_HARMONIC_FORMS else np.zeros((len(x), 0))
-    harmonic_matrix = harmonic.T @ (A @ harmonic)
+    harmonic_matrix = harmonic.T @ np.column_stack([A(h) for h in harmonic.T] or [np.zeros((len(x), 0))])
 
     def gradient_part(r: np.ndarray) -> np.ndarray:
         alpha = _remove_group_means(problems.solve_vertex(D0.T @ r, INNER_RTOL), problems.vertex_groups,
@@ -400,14 +426,15 @@ def _edge_cg(mesh: TriMesh, constraints: FieldConstraints) -> tuple[np.ndarray, 
         return _flexible_cg(A, rhs, x, precondition)
 
 
-def _flexible_cg(A: sparse.csr_matrix, rhs: np.ndarray, x: np.ndarray, precondition) -> tuple[np.ndarray, int]:
-    """Flexible (Polak–Ribière) preconditioned CG from ``x`` to ``EDGE_CG_RTOL``: ``(x, iterations)``."""
+def _flexible_cg(A, rhs: np.ndarray, x: np.ndarray, precondition) -> tuple[np.ndarray, int]:
+    """Flexible (Polak–Ribière) preconditioned CG of ``A(x) = rhs`` from ``x`` to ``EDGE_CG_RTOL``:
+    ``(x, iterations)``."""
     goal = EDGE_CG_RTOL * np.linalg.norm(rhs)
-    r = rhs - A @ x
+    r = rhs - A(x)
     z = precondition(r)
     p, rz = z.copy(), r @ z
     for iteration in range(1, MAX_CG_ITERATIONS + 1):
-        Ap = A @ p
+        Ap = A(p)
         step = rz / (p @ Ap)
         x += step * p
         r_next = r - step * Ap

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 
 from .topology import TriMesh
@@ -11,15 +13,30 @@ from .topology import TriMesh
 DEGENERATE_AREA_FRACTION = 1e-10
 
 
+#: Triangle areas of the meshes alive, computed once each: the field and groom stages ask for them
+#: many times (seven times in one solve with edge constraints; 0.26 s each at 1.3M triangles).
+_AREAS: "weakref.WeakKeyDictionary[TriMesh, np.ndarray]" = weakref.WeakKeyDictionary()
+
+
 def triangle_cross(mesh: TriMesh) -> np.ndarray:
     """(m, 3) ``(p1 - p0) × (p2 - p0)``: twice the area times the unit normal."""
-    p = mesh.points[mesh.triangles]
-    return np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    p0, p1, p2 = triangle_corners(mesh)
+    return np.cross(p1 - p0, p2 - p0)
+
+
+def triangle_corners(mesh: TriMesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The (m, 3) positions of every triangle's corners 0, 1 and 2: three contiguous arrays."""
+    return tuple(mesh.points[mesh.triangles[:, k]] for k in range(3))
 
 
 def triangle_areas(mesh: TriMesh) -> np.ndarray:
-    """(m,) triangle areas in scene units²."""
-    return 0.5 * np.linalg.norm(triangle_cross(mesh), axis=1)
+    """(m,) triangle areas in scene units² (read-only: computed once per mesh)."""
+    areas = _AREAS.get(mesh)
+    if areas is None:
+        areas = 0.5 * np.linalg.norm(triangle_cross(mesh), axis=1)
+        areas.flags.writeable = False
+        _AREAS[mesh] = areas
+    return areas
 
 
 def valid_triangles(mesh: TriMesh, areas: np.ndarray | None = None) -> np.ndarray:
@@ -67,7 +84,7 @@ def row_norms(vectors: np.ndarray) -> np.ndarray:
     """(...,) Euclidean length of every row (last axis) of ``vectors``.
 
     One fused multiply-add pass (``einsum``): several times faster than ``np.linalg.norm`` on
-    (h, 3) arrays, and the same up to the last bit.
+    (h, 3) arrays, and the same to within a rounding step.
     """
     return np.sqrt(np.einsum("...i,...i->...", vectors, vectors))
 
