@@ -28,8 +28,10 @@ from .sampling import spread, uniform_barycentric
 _PROBES_PER_RADIUS = 3.0
 #: Most probes a blend may use; beyond it the probes get sparser (the ramp gets noisier, not wrong).
 _MAX_PROBES = 400_000
-#: Neighbouring probes considered per point (the disk holds ~28 on average).
+#: Neighbouring probes considered per probe (the disk holds ~28 on average).
 _KERNEL_NEIGHBOURS = 48
+#: Probes whose blended densities are interpolated at a point.
+_INTERPOLATION_PROBES = 4
 
 
 def triangle_regions(mesh: TriMesh, request: CoatRequest) -> np.ndarray:
@@ -124,8 +126,7 @@ class DensityField:
     blend_radius: float = 0.0
     blended: np.ndarray | None = None          # (m,) bool, triangles where blending changes anything
     probe_tree: cKDTree | None = None
-    probe_density: np.ndarray | None = None    # (k,) hard density at the probes
-    probe_area: np.ndarray | None = None       # (k,) surface area each probe stands for
+    probe_blended: np.ndarray | None = None    # (k,) blended density at the probes
 
     @property
     def uniform_per_triangle(self) -> bool:
@@ -149,15 +150,15 @@ class DensityField:
         return density
 
     def _kernel(self, positions: np.ndarray, fallback: np.ndarray) -> np.ndarray:
-        k = min(_KERNEL_NEIGHBOURS, len(self.probe_density))
-        dist, idx = self.probe_tree.query(positions, k=k, distance_upper_bound=self.blend_radius)
+        # The blend is smooth over its radius and the probes are a third of it apart: inverse-square
+        # distance weights of the nearest few probes' blended values resolve it (one disk mean per
+        # point, 48 neighbours each, cost ten times more for the same ramp).
+        k = min(_INTERPOLATION_PROBES, len(self.probe_blended))
+        dist, idx = self.probe_tree.query(positions, k=k)
         dist, idx = dist.reshape(len(positions), k), idx.reshape(len(positions), k)
-        found = np.isfinite(dist)
-        idx = np.where(found, idx, 0)
-        w = np.where(found, self.probe_area[idx], 0.0)
-        total = w.sum(axis=1)
-        value = (w * self.probe_density[idx]).sum(axis=1)
-        return np.where(total > 0, value / np.where(total > 0, total, 1.0), fallback)
+        w = 1.0 / np.maximum(dist, 1e-9 * self.blend_radius) ** 2
+        value = (w * self.probe_blended[idx]).sum(axis=1) / w.sum(axis=1)
+        return np.where(np.isfinite(value), value, fallback)
 
 
 def density_field(mesh: TriMesh, request: CoatRequest, rng: np.random.Generator | None = None
@@ -190,6 +191,8 @@ def density_field(mesh: TriMesh, request: CoatRequest, rng: np.random.Generator 
     dist, idx = dist.reshape(len(ptri), k), idx.reshape(len(ptri), k)
     found = np.isfinite(dist)
     neighbour = pdensity[np.where(found, idx, 0)]
+    weight = np.where(found, parea[np.where(found, idx, 0)], 0.0)
+    pblended = (weight * neighbour).sum(axis=1) / weight.sum(axis=1)     # each probe finds itself
     hi = np.where(found, neighbour, -np.inf).max(axis=1)
     lo = np.where(found, neighbour, np.inf).min(axis=1)
     varies = np.flatnonzero((hi - lo) > 1e-9 * np.maximum(hi, 1e-300))
@@ -205,4 +208,4 @@ def density_field(mesh: TriMesh, request: CoatRequest, rng: np.random.Generator 
         blended = (gap[:, 0] < reach + 3.0 * spacing) & (area > 0)
         upper = np.where(blended, np.maximum(upper, hi[varies][which].max(axis=1)), upper)
     return DensityField(mesh, corner, area_mm2, tri_region, upper, request.mm_per_unit, radius, blended,
-                        tree, pdensity, parea)
+                        tree, pblended)
