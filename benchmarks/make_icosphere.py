@@ -1,7 +1,10 @@
-"""Write an icosphere asset for the mesh benchmark: ``python benchmarks/make_icosphere.py LEVEL HAIRS OUT``.
+"""Write an icosphere asset for the mesh benchmark:
+``python benchmarks/make_icosphere.py LEVEL HAIRS OUT [--all-constraints]``.
 
 Level ``L`` has ``20·4^L`` triangles (level 8: 1,310,720). The sphere has radius 5 (cm; metersPerUnit
 0.01), the mouse preset, ``HAIRS`` hairs, a source at the north pole and a sink at the south pole.
+``--all-constraints`` adds every other kind: a vortex on the equator's face at +x and a line of
+"along" edges (eastwards) around the equator, so the field stage takes its edge-constraint path.
 """
 
 import sys
@@ -14,10 +17,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from meshes import icosphere_arrays  # noqa: E402
-from usd_hairfield.schema.authoring import apply_hair_field, set_vertex_constraints  # noqa: E402
+from usd_hairfield.schema.authoring import (  # noqa: E402
+    apply_hair_field, set_edge_constraints, set_face_constraints, set_vertex_constraints)
 
 
-def main(level: int, hairs: int, out_path: str) -> None:
+def main(level: int, hairs: int, out_path: str, all_constraints: bool = False) -> None:
     points, faces = icosphere_arrays(level, radius=5.0)
     stage = Usd.Stage.CreateNew(out_path)
     UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
@@ -31,8 +35,27 @@ def main(level: int, hairs: int, out_path: str) -> None:
     apply_hair_field(mesh.GetPrim(), preset="mouse", count=hairs)
     set_vertex_constraints(mesh.GetPrim(), {int(np.argmax(points[:, 1])): -1.0,
                                             int(np.argmin(points[:, 1])): 1.0})
+    if all_constraints:
+        centre = points[faces].mean(axis=1)
+        set_face_constraints(mesh.GetPrim(), {int(np.argmax(centre[:, 0] - np.abs(centre[:, 1]))): 1.0})
+        set_edge_constraints(mesh.GetPrim(), _equator_edges(points, faces))
     stage.GetRootLayer().Save()
 
 
+def _equator_edges(points: np.ndarray, faces: np.ndarray) -> list:
+    """``((a, b), 1.0)`` for the edges within 0.6 edge lengths of the equator (y = 0) running
+    east–west, oriented eastwards about +y."""
+    edges = np.unique(np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1),
+                      axis=0)
+    p = points[edges]
+    tangent = p[:, 1] - p[:, 0]
+    length = np.linalg.norm(tangent, axis=1)
+    east = np.cross([0.0, 1.0, 0.0], p.mean(axis=1))
+    along = np.einsum("ij,ij->i", tangent / length[:, None], east / np.linalg.norm(east, axis=1)[:, None])
+    on = (np.abs(p[:, :, 1]).max(axis=1) < 0.6 * length.mean()) & (np.abs(along) > 0.7)
+    oriented = np.where((along > 0)[:, None], edges, edges[:, ::-1])[on]
+    return [((int(a), int(b)), 1.0) for a, b in oriented]
+
+
 if __name__ == "__main__":
-    main(int(sys.argv[1]), int(sys.argv[2]), sys.argv[3])
+    main(int(sys.argv[1]), int(sys.argv[2]), sys.argv[3], "--all-constraints" in sys.argv[4:])

@@ -7,6 +7,7 @@ Run from the repository root with the project's interpreter::
 Benchmarks (``--only``): ``help``, ``table2`` (the paper's four examples, whole process and per
 stage), ``floor`` and ``blender`` (the mouse coat beside the floor and Blender, interleaved),
 ``hairs`` (10k → 10M hairs on the mouse mesh), ``mesh`` (1k → 1.3M-face icospheres, 100k hairs),
+``mesh-all`` (the two largest with vertex, face and edge constraints),
 ``jobs`` (``--jobs 1`` against ``--jobs 2``). Wall times are medians of repeated child processes;
 peak RSS is the child's own ``ru_maxrss`` from ``os.wait4``. ``--record`` appends the Markdown
 report to ``benchmarks/RESULTS.md``. The scratch files go to a temporary folder.
@@ -167,15 +168,27 @@ def bench_hairs(report, args, work: Path) -> None:
 
 def bench_mesh(report, args, work: Path) -> None:
     levels = MESH_LEVELS[:3] if args.quick else MESH_LEVELS
-    report.line(f"Icospheres with {MESH_HAIRS:,} hairs (mouse preset, one vertex constraint), "
+    report.line(f"Icospheres with {MESH_HAIRS:,} hairs (mouse preset, a source and a sink), "
                 "including reading the mesh:")
+    _mesh_table(report, work, levels, [])
+
+
+def bench_mesh_all(report, args, work: Path) -> None:
+    levels = MESH_LEVELS[2:3] if args.quick else MESH_LEVELS[-2:]
+    report.line(f"Icospheres with {MESH_HAIRS:,} hairs and every kind of constraint (a source, a sink, "
+                "a vortex and a line of edges around the equator: the edge-constraint solve), "
+                "including reading the mesh:")
+    _mesh_table(report, work, levels, ["--all-constraints"])
+
+
+def _mesh_table(report, work: Path, levels, options: list[str]) -> None:
     report.line("")
     report.line("| faces | wall (s) | peak RSS (MiB) | import | read | field | plan | grow | write | save |")
     report.line("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for level in levels:
         source = work / f"icosphere_{level}.usdc"
         measured([sys.executable, str(BENCH / "make_icosphere.py"), str(level), str(MESH_HAIRS),
-                  str(source)])
+                  str(source), *options])
         out = work / f"icosphere_{level}.hair.usdc"
         wall, peak, _ = measured(usdhair("process", source, "-o", out))
         _, _, line = measured([sys.executable, str(BENCH / "stages.py"), str(source), str(out)])
@@ -200,7 +213,7 @@ def bench_jobs(report, args, work: Path) -> None:
 
 
 BENCHMARKS = {"help": bench_help, "table2": bench_table2, "floor": bench_mouse, "blender": bench_mouse,
-              "hairs": bench_hairs, "mesh": bench_mesh, "jobs": bench_jobs}
+              "hairs": bench_hairs, "mesh": bench_mesh, "mesh-all": bench_mesh_all, "jobs": bench_jobs}
 
 
 class Report:
