@@ -98,7 +98,8 @@ def _dart_throw(pos, radius, fixed_pos, fixed_radius, n, rng) -> np.ndarray:
     priority = priority[len(fixed_pos):]
     kept = np.flatnonzero(keep)
     if len(kept) > n:
-        kept = kept[np.argsort(priority[kept], kind="stable")[:n]]
+        # The n earliest darts (priorities are distinct, so the set is well defined; sorted below).
+        kept = kept[np.argpartition(priority[kept], n - 1)[:n]] if n else kept[:0]
     elif len(kept) < n:
         rest = np.flatnonzero(~keep)
         gap = cKDTree(np.concatenate([fixed_pos, pos[kept]])).query(pos[rest])[0] / radius[rest]
