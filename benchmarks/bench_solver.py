@@ -20,6 +20,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
+from make_icosphere import equator_edges  # noqa: E402
 from meshes import icosphere_arrays  # noqa: E402
 from usd_hairfield.field import FieldConstraints, interpolate_field, solve_one_form  # noqa: E402
 from usd_hairfield.mesh.topology import build_trimesh  # noqa: E402
@@ -73,14 +74,9 @@ def main() -> int:
 
 def _equator_line(mesh, constraints) -> None:
     """W = 10 on the edges along the equator (within 0.6 edge lengths of it), +1 eastwards."""
-    p = mesh.points[mesh.edges]
-    tangent = p[:, 1] - p[:, 0]
-    length = np.linalg.norm(tangent, axis=1)
-    east = np.cross([0.0, 0.0, 1.0], p.mean(axis=1))
-    along = np.einsum("ij,ij->i", tangent / length[:, None], east / np.linalg.norm(east, axis=1)[:, None])
-    on = (np.abs(p[:, :, 2]).max(axis=1) < 0.6 * length.mean()) & (np.abs(along) > 0.7)
+    on, eastwards = equator_edges(mesh.points, mesh.edges, up=2)
     constraints.edge_weight[on] = 10.0
-    constraints.edge_value[on] = np.sign(along[on])
+    constraints.edge_value[on] = np.where(eastwards, 1.0, -1.0)[on]
     print(f"{on.sum()} edge constraints on the equator")
 
 

@@ -43,18 +43,24 @@ def main(level: int, hairs: int, out_path: str, all_constraints: bool = False) -
 
 
 def _equator_edges(points: np.ndarray, faces: np.ndarray) -> list:
-    """``((a, b), 1.0)`` for the edges within 0.6 edge lengths of the equator (y = 0) running
-    east–west, oriented eastwards about +y."""
+    """``((a, b), 1.0)`` for the equator's edges (y = 0), oriented eastwards about +y."""
     edges = np.unique(np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1),
                       axis=0)
+    on, eastwards = equator_edges(points, edges, up=1)
+    oriented = np.where(eastwards[:, None], edges, edges[:, ::-1])[on]
+    return [((int(a), int(b)), 1.0) for a, b in oriented]
+
+
+def equator_edges(points: np.ndarray, edges: np.ndarray, up: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(on, eastwards)``, (e,) bools: the edges within 0.6 mean edge lengths of the equator of axis
+    ``up`` that run east–west, and whether each runs tail → head eastwards about that axis."""
     p = points[edges]
     tangent = p[:, 1] - p[:, 0]
     length = np.linalg.norm(tangent, axis=1)
-    east = np.cross([0.0, 1.0, 0.0], p.mean(axis=1))
+    east = np.cross(np.eye(3)[up], p.mean(axis=1))
     along = np.einsum("ij,ij->i", tangent / length[:, None], east / np.linalg.norm(east, axis=1)[:, None])
-    on = (np.abs(p[:, :, 1]).max(axis=1) < 0.6 * length.mean()) & (np.abs(along) > 0.7)
-    oriented = np.where((along > 0)[:, None], edges, edges[:, ::-1])[on]
-    return [((int(a), int(b)), 1.0) for a, b in oriented]
+    on = (np.abs(p[:, :, up]).max(axis=1) < 0.6 * length.mean()) & (np.abs(along) > 0.7)
+    return on, along > 0
 
 
 if __name__ == "__main__":
