@@ -10,12 +10,14 @@ stage), ``floor`` and ``blender`` (the mouse coat beside the floor and Blender, 
 ``mesh-all`` (the two largest with vertex, face and edge constraints),
 ``jobs`` (``--jobs 1`` against ``--jobs 2``). Wall times are medians of repeated child processes;
 peak RSS is the child's own ``ru_maxrss`` from ``os.wait4``. ``--record`` appends the Markdown
-report to ``benchmarks/RESULTS.md``. The scratch files go to a temporary folder.
+report to ``benchmarks/RESULTS.md``. The scratch files go to a temporary folder. The package is
+byte-compiled first, as ``pip install`` does, so children never pay for compiling it.
 """
 
 from __future__ import annotations
 
 import argparse
+import compileall
 import json
 import os
 import platform
@@ -249,6 +251,9 @@ def main() -> int:
     args.only_set = set(args.only or BENCHMARKS)
     if args.blender_python is None:
         args.only_set.discard("blender")
+    # Byte-compile the package as `pip install` does: a run from a source tree with
+    # PYTHONDONTWRITEBYTECODE set would otherwise compile every module in every child (~70 ms).
+    compileall.compile_dir(ROOT / "usd_hairfield", quiet=1)
     report = Report()
     report.line(f"## Run of {machine()}")
     report.line("")

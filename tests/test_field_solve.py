@@ -221,7 +221,7 @@ def test_degenerate_and_obtuse_triangles_do_not_break_the_solve():
     vertex[10], vertex[70] = -1.0, 1.0
     triangle = np.zeros(len(mesh.triangles))
     triangle[30] = 1.0
-    for method in ("direct", "split"):
+    for method in ("direct", "split", "dense"):
         field = solve_field(mesh, constraints_for(mesh, vertex=vertex, triangle=triangle), method=method)
         t = np.arange(len(mesh.triangles)).repeat(4)
         b = np.tile([[1, 0, 0], [0, 1, 0], [0, 0, 1], [1 / 3, 1 / 3, 1 / 3]], (len(mesh.triangles), 1))
@@ -235,6 +235,25 @@ def test_split_path_matches_the_direct_solve():
     reference = solve_field(mesh, constraints, method="direct").directions(mesh, triangle, barycentric)
     fast = solve_field(mesh, constraints, method="split").directions(mesh, triangle, barycentric)
     assert angles(fast, reference).max() < 0.5
+
+
+@pytest.mark.parametrize("shape", ["sphere", "disc"])
+def test_dense_split_matches_the_direct_solve(shape):
+    # A closed sphere (the triangle problem is grounded) and an open disc (it is not), both with
+    # sources, sinks and vortices; the dense path is what small spheres and discs take.
+    mesh = icosphere(3) if shape == "sphere" else grid_plane(16, 16, 2.0)
+    vertex = poles(mesh) if shape == "sphere" else np.zeros(mesh.n_points)
+    triangle = pole_vortices(mesh, 0.7) if shape == "sphere" else np.zeros(len(mesh.triangles))
+    if shape == "disc":
+        vertex[40], vertex[200] = -1.0, 1.0
+        triangle[100] = 0.5
+    constraints = constraints_for(mesh, vertex=vertex, triangle=triangle)
+    reference, _ = solve_one_form(mesh, constraints, method="direct")
+    dense, _ = solve_one_form(mesh, constraints, method="dense")
+    assert np.linalg.norm(dense - reference) < 1e-6 * np.linalg.norm(reference)
+    assert solve.DENSE_MAX_UNKNOWNS >= len(mesh.triangles)      # "auto" takes it here
+    auto, _ = solve_one_form(mesh, constraints)
+    assert np.array_equal(auto, dense)
 
 
 def test_cg_path_matches_the_direct_solve_with_edge_constraints():

@@ -1,6 +1,9 @@
 """End to end: a USD file on disk → usdhair process → the layers of SPEC §5, read back with pxr."""
 
 import hashlib
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -266,3 +269,15 @@ def test_threaded_growth_gives_the_same_bytes(tmp_path, monkeypatch):
     monkeypatch.setattr(pipeline, "GROW_THREADS", 3)
     three = usd_hairfield.process(source, tmp_path / "three" / "ball.hair.usdc")
     assert one.hair_layer.read_bytes() == three.hair_layer.read_bytes()
+
+
+def test_a_small_coat_never_loads_scipy(tmp_path):
+    # scipy's import is 0.2 s, most of a small coat's start-up: small spheres and discs are solved
+    # densely and the roots' neighbour search is numpy's, so a mouse-sized job must not load it.
+    source = sphere_asset(tmp_path / "ball.usda", level=3, count=20_000)
+    code = ("import sys, usd_hairfield; usd_hairfield.process(sys.argv[1]); "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'scipy'))")
+    root = Path(__file__).resolve().parents[1]
+    out = subprocess.run([sys.executable, "-c", code, str(source)], capture_output=True, text=True,
+                         env={**os.environ, "PYTHONPATH": str(root)}, check=True, timeout=120)
+    assert out.stdout.strip().splitlines()[-1] == "[]"

@@ -1,6 +1,7 @@
 """Discrete exterior calculus operators on a :class:`~usd_hairfield.mesh.topology.TriMesh`.
 
-Exterior derivatives are ``scipy.sparse`` CSR matrices; the diagonal Hodge stars are returned as
+Exterior derivatives are ``scipy.sparse`` CSR matrices (scipy is imported by the functions that
+build them, so that the stars alone do not load it); the diagonal Hodge stars are returned as
 1-D float64 arrays (their diagonals), which is how the solver uses them (``star1[:, None] * A``).
 
 References: M. Desbrun, E. Kanso, Y. Tong, "Discrete differential forms for computational modeling"
@@ -13,11 +14,15 @@ entry is 0 and their cotangent terms are 0, so no operator is ever inf or NaN.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from scipy import sparse
 
 from ..mesh import geometry
 from ..mesh.topology import TriMesh
+
+if TYPE_CHECKING:
+    from scipy import sparse
 
 #: Dual areas below this fraction of the mean dual area are clamped to it, so ⋆0⁻¹ stays finite at
 #: points that touch only degenerate triangles (or none).
@@ -31,6 +36,8 @@ def d0(mesh: TriMesh) -> sparse.csr_matrix:
     -------
     (e, n) CSR matrix, +1 at each edge's head and −1 at its tail (``mesh.edges`` is ``(tail, head)``).
     """
+    from scipy import sparse
+
     e = mesh.n_edges
     rows = np.repeat(np.arange(e), 2)
     values = np.tile([-1.0, 1.0], e)
@@ -45,6 +52,8 @@ def d1(mesh: TriMesh) -> sparse.csr_matrix:
     (m, e) CSR matrix: ``tri_edge_sign[t, k]`` at ``(t, tri_edges[t, k])``, so that ``d1 @ c`` is the
     circulation of ``c`` counter-clockwise about each triangle's right-handed normal.
     """
+    from scipy import sparse
+
     m = len(mesh.triangles)
     rows = np.repeat(np.arange(m), 3)
     return sparse.csr_matrix((mesh.tri_edge_sign.ravel().astype(np.float64), (rows, mesh.tri_edges.ravel())),
@@ -112,6 +121,8 @@ def cotangent_laplacian(mesh: TriMesh, weights: np.ndarray | None = None) -> spa
     It is the P1 finite-element stiffness matrix, so it is PSD even with obtuse triangles; its kernel
     is the constants on each connected component. ``weights`` is ``star1(mesh)`` when already known.
     """
+    from scipy import sparse
+
     D0 = d0(mesh)
     weights = star1(mesh) if weights is None else weights
     return (D0.T @ sparse.diags(weights) @ D0).tocsr()
@@ -124,6 +135,8 @@ def hodge_laplacian1(mesh: TriMesh, stars: tuple[np.ndarray, np.ndarray, np.ndar
     Both terms have the form ``Bᵀ D B`` with ``D ≥ 0``, so M is PSD whatever the signs of ⋆1.
     ``stars`` is ``(star0, star1, star2)`` when the caller has them already. Units: 1 / scene units².
     """
+    from scipy import sparse
+
     if stars is None:
         areas = geometry.triangle_areas(mesh)
         stars = star0(mesh, areas), star1(mesh), star2(mesh, areas)

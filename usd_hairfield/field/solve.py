@@ -49,6 +49,9 @@ Methods
     (on genus > 0 its harmonic part is ⋆1-orthogonal rather than Euclidean-orthogonal to the
     harmonic forms, a small difference). The scalar problems use CG with a smoothed-aggregation
     multigrid preconditioner: 1.3M triangles with a source and a sink in about 5 s on 2 cores.
+``"dense"``   The split with dense LU solves of its two scalar problems (``field/split.py``): spheres and
+    discs without edge constraints and at most ``DENSE_MAX_UNKNOWNS`` unknowns, where it equals the
+    direct solve; it needs neither scipy nor its import.
 ``"cg"``      Flexible conjugate gradients on Equation 1 started from the split solution of the vertex
     and triangle constraints, preconditioned by M's inverse in the split's terms (two scalar solves
     for the gradient part, two for the curl part, the harmonic forms exactly, Jacobi for the rest), so
@@ -60,19 +63,20 @@ from __future__ import annotations
 import logging
 import os
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy import sparse
-from scipy.linalg import lu_factor, lu_solve
-from scipy.sparse.csgraph import connected_components
-from scipy.sparse.linalg import LinearOperator, cg, splu
 
 from ..errors import ConstraintError
 from ..mesh import geometry
 from ..mesh.topology import TriMesh
-from . import dec
+from . import dec, split
 from .constraints import FieldConstraints
+from .split import CG_RTOL, ScalarProblems, remove_group_means
+
+if TYPE_CHECKING:
+    from scipy import sparse
 
 #: Diagonal shift of M, relative to its mean diagonal, that removes the harmonic null space.
 REGULARISATION = 1e-10
@@ -92,9 +96,7 @@ COARSE_SIZE = 1500
 #: Jacobi sweeps before and after each coarse correction.
 SMOOTHING_SWEEPS = 2
 MAX_CG_ITERATIONS = 2000
-#: Relative residual at which the iterative solves stop.
-CG_RTOL = 1e-9
-#: ... and the scalar solves inside the edge CG's preconditioner (looser costs more outer iterations:
+#: Relative residual of the scalar solves inside the edge CG's preconditioner (looser costs more outer iterations:
 #: 1e-1 takes 19 where 1e-2 takes 11, for as many multigrid cycles in all).
 INNER_RTOL = 1e-2
 #: ... and the CG of Equation 1 with edge constraints: against the direct solve at 123k edges the
@@ -106,10 +108,12 @@ MAX_HARMONIC_FORMS = 16
 #: Threads of the split's set-up and of the edge CG's preconditioner (vertex and triangle problems
 #: side by side).
 SOLVE_THREADS = min(2, os.cpu_count() or 1)
-#: The positive clamp of ⋆1 in the split's particular solution, relative to the mean |⋆1|.
-STAR1_FLOOR = 0.05
+#: Spheres and discs without edge constraints whose scalar problems have at most this many unknowns
+#: are solved densely (``split.dense_problems``): the mouse (846 points) in 10 ms and without
+#: loading scipy at all, 0.2 s of a small coat's start-up.
+DENSE_MAX_UNKNOWNS = 2000
 
-METHODS = ("auto", "direct", "split", "cg")
+METHODS = ("auto", "direct", "split", "cg", "dense")
 
 
 def check_constraints(mesh: TriMesh, constraints: FieldConstraints) -> None:
@@ -158,6 +162,8 @@ def edge_penalty(mesh: TriMesh, constraints: FieldConstraints) -> tuple[np.ndarr
 
 def equation1(mesh: TriMesh, constraints: FieldConstraints) -> tuple[sparse.csr_matrix, np.ndarray]:
     """The regularised system matrix ``M + Zᵀ W Z + εI`` (e × e, CSR) and right-hand side (e,)."""
+    from scipy import sparse
+
     stars, weight, rhs = _equation1_terms(mesh, constraints)
     M = dec.hodge_laplacian1(mesh, stars)
     shift = REGULARISATION * max(M.diagonal().mean(), np.finfo(np.float64).tiny)
@@ -198,6 +204,8 @@ def _equation1_terms(mesh: TriMesh, constraints: FieldConstraints):
 
 def solve_direct(mesh: TriMesh, constraints: FieldConstraints) -> np.ndarray:
     """(e,) the 1-form from a sparse LU of Equation 1: the reference solution."""
+    from scipy.sparse.linalg import splu
+
     A, rhs = equation1(mesh, constraints)
     return splu(A.tocsc(), permc_spec="COLAMD").solve(rhs)
 
@@ -212,6 +220,9 @@ def _grounded_solver(A: sparse.csr_matrix, ground: np.ndarray, points: np.ndarra
 
     Returns ``solve(rhs, rtol) -> x``: CG preconditioned by a multigrid V-cycle.
     """
+    from scipy import sparse
+    from scipy.sparse.linalg import LinearOperator, cg
+
     scale = max(np.abs(A.diagonal()).mean(), np.finfo(np.float64).tiny)
     shift = np.zeros(A.shape[0])
     shift[ground] = scale
@@ -233,6 +244,9 @@ def _multigrid(A: sparse.csr_matrix, points: np.ndarray, spacing: float):
     triple it), so the hierarchy is built with a handful of vectorised sparse products; SuperLU is no
     option at this size (over 10 min for the 164k-point cot Laplacian with MMD_AT_PLUS_A).
     """
+    from scipy import sparse
+    from scipy.linalg import lu_factor, lu_solve
+
     levels = []
     cell = 3.0 * spacing
     while A.shape[0] > COARSE_SIZE:
@@ -279,52 +293,21 @@ def _spectral_radius(A: sparse.csr_matrix, inv_diag: np.ndarray) -> float:
     return 1.1 * float(np.linalg.norm(inv_diag * (A @ x)))
 
 
-def _graph_groups(A: sparse.csr_matrix) -> tuple[np.ndarray, int]:
-    """Connected components of the graph of a matrix's non-zero off-diagonal entries."""
-    off = A - sparse.diags(A.diagonal())
-    off.eliminate_zeros()
-    n_groups, groups = connected_components(off, directed=False)
-    return groups, n_groups
+def _scalar_problems(mesh: TriMesh, with_triangles: bool) -> ScalarProblems:
+    """The split's scalar problems as sparse matrices with multigrid CG solvers."""
+    from scipy import sparse
 
-
-@dataclass(frozen=True, eq=False)
-class _ScalarProblems:
-    """The split's two scalar problems on one mesh, with their solvers (also the edge CG's preconditioner).
-
-    The vertex problem is the cotangent Laplacian ``L = d0ᵀ ⋆1 d0``; the triangle problem is
-    ``K = d1 D d1ᵀ`` on the valid triangles, with ``D`` the positive clamp of ⋆1⁻¹.
-    """
-
-    d0: sparse.csr_matrix
-    star0: np.ndarray
-    star1: np.ndarray
-    vertex_groups: np.ndarray            # (n,) connected group of every point in L's graph
-    solve_vertex: object                 # solve(rhs, rtol) for L
-    d1: sparse.csr_matrix                # rows of the valid triangles only
-    valid: np.ndarray                    # (m,) bool
-    areas: np.ndarray                    # (m_valid,) areas of the valid triangles
-    inverse_star1: np.ndarray            # (e,) D
-    triangle_groups: np.ndarray          # (m_valid,) connected group of every valid triangle in K's graph
-    open_group: np.ndarray               # (groups,) bool, the group has a boundary (K is definite there)
-    solve_triangle: object               # solve(rhs, rtol) for K, None when no triangle problem is built
-
-
-def _scalar_problems(mesh: TriMesh, with_triangles: bool) -> _ScalarProblems:
     areas = geometry.triangle_areas(mesh)
     valid = geometry.valid_triangles(mesh, areas)
     star0, star1 = dec.star0(mesh, areas), dec.star1(mesh, valid)
     D0 = dec.d0(mesh)
     spacing = float(np.linalg.norm(D0 @ mesh.points, axis=1).mean())      # mean edge length
     D1 = dec.d1(mesh)[np.flatnonzero(valid)]
-    floor = STAR1_FLOOR * max(np.abs(star1).mean(), np.finfo(np.float64).tiny)
-    D = 1.0 / np.maximum(star1, floor)
+    D = split.clamped_inverse_star1(star1)
 
     def triangle_problem():
         K = (D1 @ sparse.diags(D) @ D1.T).tocsr()
-        groups, n_groups = _graph_groups(K)
-        uses = np.bincount(mesh.tri_edges[valid].ravel(), minlength=mesh.n_edges)
-        open_group = np.zeros(n_groups, dtype=bool)
-        open_group[groups[(uses[mesh.tri_edges[valid]] == 1).any(axis=1)]] = True
+        groups, open_group = split.triangle_groups(mesh, valid)
         first = np.unique(groups, return_index=True)[1]
         centroids = mesh.points[mesh.triangles[valid]].mean(axis=1)
         return groups, open_group, _grounded_solver(K, first[~open_group], centroids, 0.6 * spacing)
@@ -332,40 +315,13 @@ def _scalar_problems(mesh: TriMesh, with_triangles: bool) -> _ScalarProblems:
     with ThreadPoolExecutor(SOLVE_THREADS) as threads:
         # The two hierarchies are built side by side (the sparse products release the GIL).
         triangles = threads.submit(triangle_problem) if with_triangles else None
-        L = dec.cotangent_laplacian(mesh, star1)
-        vertex_groups, _ = _graph_groups(L)
-        solve_vertex = _grounded_solver(L, np.unique(vertex_groups, return_index=True)[1], mesh.points,
-                                        spacing)
+        vertex_groups = split.vertex_groups(mesh, star1)
+        solve_vertex = _grounded_solver(dec.cotangent_laplacian(mesh, star1),
+                                        np.unique(vertex_groups, return_index=True)[1], mesh.points, spacing)
         triangle_groups, open_group, solve_triangle = (
             triangles.result() if triangles else (np.zeros(0, np.int64), np.zeros(0, bool), None))
-    return _ScalarProblems(D0, star0, star1, vertex_groups, solve_vertex, D1, valid, areas[valid], D,
-                           triangle_groups, open_group, solve_triangle)
-
-
-def _remove_group_means(values: np.ndarray, groups: np.ndarray, weights: np.ndarray,
-                        keep: np.ndarray | None = None) -> np.ndarray:
-    """``values`` minus their ``weights``-weighted mean over each group (not over groups in ``keep``)."""
-    n = int(groups.max(initial=-1)) + 1
-    mean = np.bincount(groups, weights=weights * values, minlength=n) / np.bincount(groups, weights=weights,
-                                                                                   minlength=n)
-    if keep is not None:
-        mean[keep] = 0.0
-    return values - mean[groups]
-
-
-def _split(mesh: TriMesh, constraints: FieldConstraints, problems: _ScalarProblems) -> np.ndarray:
-    c1 = np.zeros(mesh.n_edges)
-    triangle = np.where(problems.valid, constraints.triangle, 0.0)[problems.valid]
-    if np.any(triangle != 0):
-        # A closed group cannot hold a net circulation: remove its area-weighted mean (as Eq. 1 does).
-        density = _remove_group_means(triangle / problems.areas, problems.triangle_groups, problems.areas,
-                                      keep=problems.open_group)
-        gamma = problems.solve_triangle(density * problems.areas, CG_RTOL)
-        c1 = problems.inverse_star1 * (problems.d1.T @ gamma)
-    vertex = np.asarray(constraints.vertex, dtype=np.float64)
-    rhs = (_remove_group_means(vertex / problems.star0, problems.vertex_groups, problems.star0) * problems.star0
-           - problems.d0.T @ (problems.star1 * c1))
-    return c1 + problems.d0 @ problems.solve_vertex(rhs, CG_RTOL)
+    return ScalarProblems(D0, star0, star1, vertex_groups, solve_vertex, D1, valid, areas[valid], D,
+                          triangle_groups, open_group, solve_triangle)
 
 
 def solve_split(mesh: TriMesh, constraints: FieldConstraints) -> np.ndarray:
@@ -373,9 +329,14 @@ def solve_split(mesh: TriMesh, constraints: FieldConstraints) -> np.ndarray:
 
     Edge constraints are ignored here (``solve_cg`` adds them); see the module docstring.
     """
-    triangle = np.asarray(constraints.triangle)
-    with_triangles = bool(np.any(triangle[geometry.valid_triangles(mesh)] != 0))
-    return _split(mesh, constraints, _scalar_problems(mesh, with_triangles))
+    problems = _scalar_problems(mesh, split.needs_triangle_problem(mesh, constraints))
+    return split.split_one_form(mesh, constraints, problems)
+
+
+def solve_dense(mesh: TriMesh, constraints: FieldConstraints) -> np.ndarray:
+    """(e,) the split with dense LU solves (small meshes; edge constraints are ignored)."""
+    problems = split.dense_problems(mesh, split.needs_triangle_problem(mesh, constraints))
+    return split.split_one_form(mesh, constraints, problems)
 
 
 def solve_cg(mesh: TriMesh, constraints: FieldConstraints) -> np.ndarray:
@@ -396,7 +357,7 @@ def _edge_cg(mesh: TriMesh, constraints: FieldConstraints) -> tuple[np.ndarray, 
     """
     A, diagonal, rhs = _equation1_operator(mesh, constraints)
     problems = _scalar_problems(mesh, with_triangles=True)
-    x = _split(mesh, constraints, problems)
+    x = split.split_one_form(mesh, constraints, problems)
     D, D0, D1 = problems.inverse_star1, problems.d0, problems.d1
     count = harmonic_form_count(mesh)
     # M vanishes on the harmonic forms, where only the edges' (weak) pull and the regularisation hold
@@ -405,12 +366,12 @@ def _edge_cg(mesh: TriMesh, constraints: FieldConstraints) -> tuple[np.ndarray, 
     harmonic_matrix = harmonic.T @ np.column_stack([A(h) for h in harmonic.T] or [np.zeros((len(x), 0))])
 
     def gradient_part(r: np.ndarray) -> np.ndarray:
-        alpha = _remove_group_means(problems.solve_vertex(D0.T @ r, INNER_RTOL), problems.vertex_groups,
+        alpha = remove_group_means(problems.solve_vertex(D0.T @ r, INNER_RTOL), problems.vertex_groups,
                                     problems.star0)
         return D0 @ problems.solve_vertex(problems.star0 * alpha, INNER_RTOL)
 
     def curl_part(r: np.ndarray) -> np.ndarray:
-        beta = _remove_group_means(problems.solve_triangle(D1 @ (D * r), INNER_RTOL),
+        beta = remove_group_means(problems.solve_triangle(D1 @ (D * r), INNER_RTOL),
                                    problems.triangle_groups, problems.areas, keep=problems.open_group)
         return D * (D1.T @ problems.solve_triangle(problems.areas * beta, INNER_RTOL))
 
@@ -447,7 +408,7 @@ def _flexible_cg(A, rhs: np.ndarray, x: np.ndarray, precondition) -> tuple[np.nd
     return x, MAX_CG_ITERATIONS
 
 
-def _harmonic_basis(problems: _ScalarProblems, count: int) -> np.ndarray:
+def _harmonic_basis(problems: ScalarProblems, count: int) -> np.ndarray:
     """(e, count) orthonormal harmonic 1-forms: random 1-forms without their coexact and exact parts.
 
     Removing ``D d1ᵀ β`` (``K β = d1 ω``) leaves ``d1 h = 0`` whatever D is, and then removing
@@ -503,11 +464,11 @@ def solve_one_form(mesh: TriMesh, constraints: FieldConstraints, *, method: str 
     ----------
     mesh : the triangle mesh (scene units).
     constraints : vertex (n,), triangle (m,), edge_value / edge_weight (e,), see the module docstring.
-    method : ``"auto"`` (without edge constraints: the split on spheres and discs above
-        ``SPLIT_MIN_EDGES`` edges, elsewhere direct up to ``DIRECT_MAX_EDGES`` edges, else split;
-        with edge constraints direct up to ``DIRECT_MAX_EDGES_WITH_EDGE_CONSTRAINTS``, else CG),
-        ``"direct"``, ``"split"``
-        or ``"cg"``.
+    method : ``"auto"`` (without edge constraints: on spheres and discs the dense split up to
+        ``DENSE_MAX_UNKNOWNS`` unknowns per scalar problem, the split above ``SPLIT_MIN_EDGES``
+        edges; elsewhere direct up to ``DIRECT_MAX_EDGES`` edges, else split; with edge
+        constraints direct up to ``DIRECT_MAX_EDGES_WITH_EDGE_CONSTRAINTS``, else CG),
+        ``"direct"``, ``"split"``, ``"cg"`` or ``"dense"``.
 
     Returns
     -------
@@ -521,10 +482,14 @@ def solve_one_form(mesh: TriMesh, constraints: FieldConstraints, *, method: str 
     if method == "auto":
         if constraints.has_edges:
             method = "direct" if mesh.n_edges <= DIRECT_MAX_EDGES_WITH_EDGE_CONSTRAINTS else "cg"
+        elif not has_harmonic_forms(mesh):
+            unknowns = max(mesh.n_points,
+                           len(mesh.triangles) if split.needs_triangle_problem(mesh, constraints) else 0)
+            method = ("dense" if unknowns <= DENSE_MAX_UNKNOWNS else
+                      "split" if mesh.n_edges > SPLIT_MIN_EDGES else "direct")
         else:
-            exact_split = mesh.n_edges > SPLIT_MIN_EDGES and not has_harmonic_forms(mesh)
-            method = "direct" if mesh.n_edges <= DIRECT_MAX_EDGES and not exact_split else "split"
-    solver = {"direct": solve_direct, "split": solve_split, "cg": solve_cg}[method]
+            method = "direct" if mesh.n_edges <= DIRECT_MAX_EDGES else "split"
+    solver = {"direct": solve_direct, "split": solve_split, "cg": solve_cg, "dense": solve_dense}[method]
     one_form = solver(mesh, constraints)
     unconstrained = unconstrained_components(mesh, constraints)
     edge_component = mesh.vertex_component[mesh.edges[:, 0]]

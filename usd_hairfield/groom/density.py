@@ -12,9 +12,9 @@ The blend smooths a varying density primvar over the same disk (a linear ramp st
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ..errors import ConstraintError
 from ..mesh.geometry import triangle_areas, valid_triangles
@@ -23,6 +23,9 @@ from ..schema import tokens
 from .presets import preset_density
 from .request import CoatRequest
 from .sampling import spread, uniform_barycentric
+
+if TYPE_CHECKING:
+    from scipy.spatial import cKDTree
 
 #: Probes per kernel radius along a line: ~28 probes inside every kernel disk.
 _PROBES_PER_RADIUS = 3.0
@@ -173,6 +176,7 @@ def density_field(mesh: TriMesh, request: CoatRequest, rng: np.random.Generator 
     if radius <= 0.0 or rng is None or area.sum() <= 0.0:
         return DensityField(mesh, corner, area_mm2, tri_region, upper, request.mm_per_unit)
     n_probes = int(min(_MAX_PROBES, np.ceil(area.sum() * (_PROBES_PER_RADIUS / radius) ** 2)))
+    from scipy.spatial import cKDTree  # only blends need nearest-neighbour queries
 
     # Probes: random points standing for equal bits of area, dense enough that every kernel disk
     # holds a few dozen of them.

@@ -15,10 +15,10 @@ import os
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ..errors import ConstraintError
 from .density import DensityField
+from .pairs import close_pairs
 from .sampling import allocate, spread, uniform_barycentric
 
 #: White-noise candidates drawn per root. Measured on a plane (coefficient of variation of the
@@ -101,6 +101,8 @@ def _dart_throw(pos, radius, fixed_pos, fixed_radius, n, rng) -> np.ndarray:
         # The n earliest darts (priorities are distinct, so the set is well defined; sorted below).
         kept = kept[np.argpartition(priority[kept], n - 1)[:n]] if n else kept[:0]
     elif len(kept) < n:
+        from scipy.spatial import cKDTree  # rare: the maximal set fell short
+
         rest = np.flatnonzero(~keep)
         gap = cKDTree(np.concatenate([fixed_pos, pos[kept]])).query(pos[rest])[0] / radius[rest]
         kept = np.concatenate([kept, rest[np.argsort(-gap, kind="stable")[:n - len(kept)]]])
@@ -203,10 +205,9 @@ def _conflicts(pos: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndar
         parts_a, parts_b = [], []
         for level in np.unique(octave):
             here, below = np.flatnonzero(octave == level), np.flatnonzero(octave <= level)
-            found = _tree(pos[here]).sparse_distance_matrix(
-                _tree(pos[below]), radius[here].max(), output_type="ndarray")
-            parts_a.append(here[found["i"]])
-            parts_b.append(below[found["j"]])
+            i, j = close_pairs(pos[here], radius[here].max(), pos[below])
+            parts_a.append(here[i])
+            parts_b.append(below[j])
         a, b = np.concatenate(parts_a), np.concatenate(parts_b)
         distinct = a != b
         a, b = a[distinct], b[distinct]
@@ -219,29 +220,25 @@ def _pairs(pos: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
 
     The points are cut into ``SEARCH_THREADS`` slabs along their longest extent, each grown by
     ``r`` so that it holds every pair whose lower end lies in it, and the slabs are searched at
-    once (cKDTree releases the GIL). The pairs are a set: the same whatever the number of slabs.
+    once (numpy releases the GIL on the large array operations). The pairs are a set: the same
+    whatever the number of slabs.
     """
     slabs = SEARCH_THREADS if len(pos) >= _SPLIT_POINTS else 1
     if slabs == 1:
-        a, b = _tree(pos).query_pairs(r, output_type="ndarray").T
-        return a, b
+        return close_pairs(pos, r)
     x = pos[:, int(np.argmax(np.ptp(pos, axis=0)))]
     cuts = np.concatenate([[-np.inf], np.quantile(x, np.arange(1, slabs) / slabs), [np.inf]])
 
-    def search(i: int) -> np.ndarray:
+    def search(i: int) -> tuple[np.ndarray, np.ndarray]:
         members = np.flatnonzero((x >= cuts[i] - r) & (x < cuts[i + 1] + r))
-        found = members[_tree(pos[members]).query_pairs(r, output_type="ndarray")]
-        low = np.minimum(x[found[:, 0]], x[found[:, 1]])
-        return found[(low >= cuts[i]) & (low < cuts[i + 1])]
+        a, b = (members[k] for k in close_pairs(pos[members], r))
+        low = np.minimum(x[a], x[b])
+        inside = (low >= cuts[i]) & (low < cuts[i + 1])
+        return a[inside], b[inside]
 
     with ThreadPoolExecutor(slabs) as pool:
-        found = np.concatenate(list(pool.map(search, range(slabs))))
-    return found[:, 0], found[:, 1]
-
-
-def _tree(points: np.ndarray) -> cKDTree:
-    # An unbalanced tree builds twice as fast and answers these small-radius queries as fast.
-    return cKDTree(points, balanced_tree=False, compact_nodes=False)
+        found = list(pool.map(search, range(slabs)))
+    return np.concatenate([f[0] for f in found]), np.concatenate([f[1] for f in found])
 
 
 def _draw(density: DensityField, n: int, rng: np.random.Generator, triangles: np.ndarray | None = None

@@ -15,8 +15,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from ..errors import TopologyError
 
@@ -212,8 +210,7 @@ def build_trimesh(points, face_vertex_counts, face_vertex_indices, *, left_hande
     tri_edges = edge_of_half.reshape(-1, 3)
     tri_edge_sign = np.where(half_tail < half_head, 1, -1).reshape(-1, 3).astype(np.int8)
 
-    adjacency = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
-    n_components, vertex_component = connected_components(adjacency, directed=False)
+    n_components, vertex_component = connected_components(n, edges[:, 0], edges[:, 1])
 
     return TriMesh(
         points=points, triangles=triangles, tri_face=tri_face, tri_corner=tri_corner,
@@ -221,3 +218,33 @@ def build_trimesh(points, face_vertex_counts, face_vertex_indices, *, left_hande
         face_offsets=np.cumsum(counts) - counts, edges=edges, tri_edges=tri_edges,
         tri_edge_sign=tri_edge_sign, vertex_component=vertex_component.astype(np.int64),
         n_components=int(n_components), left_handed=bool(left_handed), dropped_triangles=dropped)
+
+
+def connected_components(n: int, a: np.ndarray, b: np.ndarray) -> tuple[int, np.ndarray]:
+    """Connected components of the graph on ``n`` nodes with the edges ``(a[i], b[i])``.
+
+    Returns ``(count, labels)``: labels (n,) int64 number the components in the order of their lowest
+    node (an isolated node is a component of its own), as ``scipy.sparse.csgraph`` does.
+
+    Parallel union–find in numpy: every root hooks onto the lowest root it shares an edge with and
+    paths are then halved until every node points at its root; edges inside one tree drop out.
+    A mesh needs a handful of rounds.
+    """
+    parent = np.arange(n, dtype=np.int64)
+    a, b = np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64)
+    while len(a):
+        root_a, root_b = parent[a], parent[b]
+        apart = root_a != root_b
+        a, b, root_a, root_b = a[apart], b[apart], root_a[apart], root_b[apart]
+        if not len(a):
+            break
+        # Roots only hook onto lower roots, so no cycle can form.
+        np.minimum.at(parent, np.maximum(root_a, root_b), np.minimum(root_a, root_b))
+        while True:
+            grand = parent[parent]
+            if np.array_equal(grand, parent):
+                break
+            parent = grand
+    roots, labels = np.unique(parent, return_inverse=True)
+    return len(roots), labels.astype(np.int64)
+
