@@ -23,22 +23,24 @@ _PAST = np.iinfo(np.int64).max
 
 @dataclass(frozen=True)
 class _Cubes:
-    """Points sorted by cube: ``order`` (points in cube order), and per occupied cube its ``key``
-    (ascending), ``start`` in that order and point ``count``."""
+    """Points sorted by cube: ``order`` (points in cube order) and the ``points`` in that order, and
+    per occupied cube its ``key`` (ascending), ``start`` in that order and point ``count``."""
 
     order: np.ndarray
+    points: np.ndarray
     key: np.ndarray
     start: np.ndarray
     count: np.ndarray
 
     @classmethod
     def of(cls, points: np.ndarray, low: np.ndarray, radius: float, dims: np.ndarray) -> "_Cubes":
-        cell = ((points - low) * (1.0 / radius)).astype(np.int64) + 1      # a cube of margin
+        cell = ((points - low) * (1.0 / radius)).astype(np.int64)
+        cell += 1                                                           # a cube of margin
         keys = (cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]
         order = np.argsort(keys)
         keys = keys[order]
         start = np.flatnonzero(np.concatenate([[True], keys[1:] != keys[:-1]]))
-        return cls(order, keys[start], start, np.diff(np.append(start, len(keys))))
+        return cls(order, points[order], keys[start], start, np.diff(np.append(start, len(keys))))
 
 
 def close_pairs(points: np.ndarray, radius: float, others: np.ndarray | None = None
@@ -51,8 +53,10 @@ def close_pairs(points: np.ndarray, radius: float, others: np.ndarray | None = N
     both = points if others is None else np.concatenate([points, others])
     if len(points) == 0 or len(both) == 0 or not radius > 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    low = both.min(axis=0)
-    dims = ((both.max(axis=0) - low) * (1.0 / radius)).astype(np.int64) + 3
+    # Column by column: reductions along the short axis of an (n, 3) array are several times slower.
+    low = np.array([both[:, k].min() for k in range(3)])
+    high = np.array([both[:, k].max() for k in range(3)])
+    dims = ((high - low) * (1.0 / radius)).astype(np.int64) + 3
     query = _Cubes.of(points, low, radius, dims)
     found = query if others is None else _Cubes.of(others, low, radius, dims)
     parts = []
@@ -65,7 +69,9 @@ def close_pairs(points: np.ndarray, radius: float, others: np.ndarray | None = N
         centre = query.key + (dx * dims[1] + dy) * dims[2]
         # The neighbouring column's cubes at z − 1, z, z + 1 are consecutive in key order: the first
         # key at or after the lowest wanted one, and the next two, hold every one that exists.
-        first = np.searchsorted(found.key, centre + steps[0])
+        same_column = others is None and (dx, dy) == (0, 0)                    # the next cube up
+        first = (np.arange(1, len(found.key) + 1) if same_column
+                 else np.searchsorted(found.key, centre + steps[0]))
         for ahead in range(len(steps)):
             at = first + ahead
             dz = padded[at] - centre
@@ -74,11 +80,10 @@ def close_pairs(points: np.ndarray, radius: float, others: np.ndarray | None = N
                 parts.append(_every_pair(query, hit, found, at[hit]))
     i = np.concatenate([p[0] for p in parts])
     j = np.concatenate([p[1] for p in parts])
-    i, j = query.order[i], found.order[j]
-    target = points if others is None else others
-    gap = points[i] - target[j]
+    # Distances in cube order, where the two ends of a candidate lie close in memory too.
+    gap = query.points[i] - found.points[j]
     close = np.einsum("ij,ij->i", gap, gap) < radius * radius
-    return i[close], j[close]
+    return query.order[i[close]], found.order[j[close]]
 
 
 def _every_pair(a: _Cubes, cubes_a: np.ndarray, b: _Cubes, cubes_b: np.ndarray

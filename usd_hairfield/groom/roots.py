@@ -211,7 +211,8 @@ def _conflicts(pos: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndar
         a, b = np.concatenate(parts_a), np.concatenate(parts_b)
         distinct = a != b
         a, b = a[distinct], b[distinct]
-    close = np.einsum("ij,ij->i", pos[a] - pos[b], pos[a] - pos[b]) < (0.5 * (radius[a] + radius[b])) ** 2
+    gap = pos[a] - pos[b]
+    close = np.einsum("ij,ij->i", gap, gap) < (0.5 * (radius[a] + radius[b])) ** 2
     return a[close], b[close]
 
 
