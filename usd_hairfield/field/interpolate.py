@@ -33,14 +33,17 @@ FALLBACK_TANGENT_MIN = 1e-2
 
 def barycentric_gradients(mesh: TriMesh) -> np.ndarray:
     """(m, 3, 3) ``∇α_k`` of each corner's areal coordinate, 1 / scene units; 0 on degenerate triangles."""
-    p = mesh.points[mesh.triangles]
-    cross = geometry.triangle_cross(mesh)                       # 2A · N
+    p = geometry.triangle_corners(mesh)
+    cross = np.cross(p[1] - p[0], p[2] - p[0])                  # 2A · N
     double_area_sq = np.einsum("ti,ti->t", cross, cross)        # (2A)²
     valid = geometry.valid_triangles(mesh)
     inv = np.divide(1.0, double_area_sq, out=np.zeros_like(double_area_sq), where=valid)
-    opposite = p[:, [2, 0, 1]] - p[:, [1, 2, 0]]                # p_k − p_j for corner i
-    # N × e / (2A) = (2A N) × e / (2A)²
-    return np.cross(cross[:, None, :], opposite) * inv[:, None, None]
+    # N × e / (2A) = (2A N) × e / (2A)², e = p_k − p_j the edge opposite corner i; corner by corner,
+    # (m, 3) at a time (no (m, 3, 3) fancy-indexed temporaries)
+    gradients = np.empty((len(inv), 3, 3))
+    for i in range(3):
+        gradients[:, i] = np.cross(cross, p[(i + 2) % 3] - p[(i + 1) % 3]) * inv[:, None]
+    return gradients
 
 
 def _oriented_one_form(mesh: TriMesh, one_form: np.ndarray) -> np.ndarray:
