@@ -34,7 +34,7 @@ FALLBACK_TANGENT_MIN = 1e-2
 def barycentric_gradients(mesh: TriMesh) -> np.ndarray:
     """(m, 3, 3) ``∇α_k`` of each corner's areal coordinate, 1 / scene units; 0 on degenerate triangles."""
     p = geometry.triangle_corners(mesh)
-    cross = np.cross(p[1] - p[0], p[2] - p[0])                  # 2A · N
+    cross = geometry.triangle_cross(mesh)                       # 2A · N
     double_area_sq = np.einsum("ti,ti->t", cross, cross)        # (2A)²
     valid = geometry.valid_triangles(mesh)
     inv = np.divide(1.0, double_area_sq, out=np.zeros_like(double_area_sq), where=valid)

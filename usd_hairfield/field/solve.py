@@ -63,7 +63,6 @@ from __future__ import annotations
 import logging
 import os
 from concurrent.futures import ThreadPoolExecutor
-
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -96,8 +95,8 @@ COARSE_SIZE = 1500
 #: Jacobi sweeps before and after each coarse correction.
 SMOOTHING_SWEEPS = 2
 MAX_CG_ITERATIONS = 2000
-#: Relative residual of the scalar solves inside the edge CG's preconditioner (looser costs more outer iterations:
-#: 1e-1 takes 19 where 1e-2 takes 11, for as many multigrid cycles in all).
+#: Relative residual of the scalar solves inside the edge CG's preconditioner (looser costs more
+#: outer iterations: 1e-1 takes 19 where 1e-2 takes 11, for as many multigrid cycles in all).
 INNER_RTOL = 1e-2
 #: ... and the CG of Equation 1 with edge constraints: against the direct solve at 123k edges the
 #: directions differ by 0.001° (median) and 0.07° (max) at 1e-7, 0.0° at 1e-9 for 1.4× the time.
@@ -367,12 +366,12 @@ def _edge_cg(mesh: TriMesh, constraints: FieldConstraints) -> tuple[np.ndarray, 
 
     def gradient_part(r: np.ndarray) -> np.ndarray:
         alpha = remove_group_means(problems.solve_vertex(D0.T @ r, INNER_RTOL), problems.vertex_groups,
-                                    problems.star0)
+                                   problems.star0)
         return D0 @ problems.solve_vertex(problems.star0 * alpha, INNER_RTOL)
 
     def curl_part(r: np.ndarray) -> np.ndarray:
         beta = remove_group_means(problems.solve_triangle(D1 @ (D * r), INNER_RTOL),
-                                   problems.triangle_groups, problems.areas, keep=problems.open_group)
+                                  problems.triangle_groups, problems.areas, keep=problems.open_group)
         return D * (D1.T @ problems.solve_triangle(problems.areas * beta, INNER_RTOL))
 
     with ThreadPoolExecutor(SOLVE_THREADS) as threads:

@@ -80,7 +80,7 @@ class TriMesh:
 
     def with_points(self, points: np.ndarray) -> "TriMesh":
         """The same topology on other point positions (a deformed frame)."""
-        points = np.asarray(points, dtype=np.float64)
+        points = _read_only(np.array(points, dtype=np.float64))
         if points.shape != self.points.shape:
             raise TopologyError(
                 f"points changed size over time ({len(points)} instead of {len(self.points)})")
@@ -161,7 +161,7 @@ def build_trimesh(points, face_vertex_counts, face_vertex_indices, *, left_hande
         Inconsistent counts and indices, indices out of range, no usable face, or an edge shared by
         more than two triangles (non-manifold).
     """
-    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    points = _read_only(np.array(points, dtype=np.float64).reshape(-1, 3))
     counts = np.asarray(face_vertex_counts, dtype=np.int64).ravel()
     indices = np.asarray(face_vertex_indices, dtype=np.int64).ravel()
     n = len(points)
@@ -218,6 +218,12 @@ def build_trimesh(points, face_vertex_counts, face_vertex_indices, *, left_hande
         face_offsets=np.cumsum(counts) - counts, edges=edges, tri_edges=tri_edges,
         tri_edge_sign=tri_edge_sign, vertex_component=vertex_component.astype(np.int64),
         n_components=int(n_components), left_handed=bool(left_handed), dropped_triangles=dropped)
+
+
+def _read_only(array: np.ndarray) -> np.ndarray:
+    """The mesh owns its points and nobody writes them: geometry caches what it derives from them."""
+    array.flags.writeable = False
+    return array
 
 
 def connected_components(n: int, a: np.ndarray, b: np.ndarray) -> tuple[int, np.ndarray]:
