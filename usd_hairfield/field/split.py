@@ -100,15 +100,20 @@ def triangle_groups(mesh: TriMesh, valid: np.ndarray) -> tuple[np.ndarray, np.nd
     a boundary.
     """
     edge = mesh.tri_edges[valid].ravel()
-    triangle = np.repeat(np.arange(int(valid.sum())), 3)
-    order = np.argsort(edge, kind="stable")
-    edge, triangle = edge[order], triangle[order]
-    shared = np.flatnonzero(edge[1:] == edge[:-1])           # edges are used at most twice
-    count, groups = connected_components(int(valid.sum()), triangle[shared], triangle[shared + 1])
+    first, second = _shared_edges(edge)
+    count, groups = connected_components(int(valid.sum()), first // 3, second // 3)
     uses = np.bincount(edge, minlength=mesh.n_edges)
     open_group = np.zeros(count, dtype=bool)
     open_group[groups[(uses[mesh.tri_edges[valid]] == 1).any(axis=1)]] = True
     return groups, open_group
+
+
+def _shared_edges(edge: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For the edges two triangle sides share, the two sides: positions in ``edge`` (the edge of each
+    side, 3 per triangle), which holds an edge at most twice (``build_trimesh`` refuses more)."""
+    order = np.argsort(edge, kind="stable")
+    pair = np.flatnonzero(edge[order][1:] == edge[order][:-1])
+    return order[pair], order[pair + 1]
 
 
 def remove_group_means(values: np.ndarray, groups: np.ndarray, weights: np.ndarray,
@@ -163,16 +168,13 @@ def dense_problems(mesh: TriMesh, with_triangles: bool) -> ScalarProblems:
         edge, triangle, sign = d1.cols, d1.rows, d1.signs
         K = np.zeros((m, m))
         np.add.at(K.ravel(), triangle * m + triangle, D[edge])
-        # An edge's two half-edges are neighbours once sorted by edge (edges are used at most twice).
-        order = np.argsort(edge, kind="stable")
-        pair = np.flatnonzero(edge[order][1:] == edge[order][:-1])
-        first, second = order[pair], order[pair + 1]
+        first, second = _shared_edges(edge)
         weight = sign[first] * sign[second] * D[edge[first]]
         np.add.at(K.ravel(), triangle[first] * m + triangle[second], weight)
         np.add.at(K.ravel(), triangle[second] * m + triangle[first], weight)
         triangle_groups_, open_group = triangle_groups(mesh, valid)
-        first = np.unique(triangle_groups_, return_index=True)[1]
-        solve_triangle = _grounded_lu(K, first[~open_group])
+        ground = np.unique(triangle_groups_, return_index=True)[1][~open_group]
+        solve_triangle = _grounded_lu(K, ground)
     solve_vertex = _grounded_lu(L, np.unique(groups, return_index=True)[1])
     return ScalarProblems(d0_incidence(mesh), star0, star1, groups, solve_vertex, d1, valid, areas[valid], D,
                           triangle_groups_, open_group, solve_triangle)
@@ -180,8 +182,8 @@ def dense_problems(mesh: TriMesh, with_triangles: bool) -> ScalarProblems:
 
 def _grounded_lu(A: np.ndarray, ground: np.ndarray):
     """``solve(rhs, rtol)`` for a dense PSD ``A`` whose kernel is the constants on groups: one
-    unknown of each group (``ground``) gets the mean |diagonal| added, as the sparse solver does."""
-    A = A.copy()
+    unknown of each group (``ground``) gets the mean |diagonal| added (in place), as the sparse
+    solver does."""
     A[ground, ground] += max(np.abs(np.diag(A)).mean(), np.finfo(np.float64).tiny)
 
     def solve(rhs: np.ndarray, rtol: float) -> np.ndarray:
