@@ -101,6 +101,9 @@ INNER_RTOL = 1e-2
 #: ... and the CG of Equation 1 with edge constraints: against the direct solve at 123k edges the
 #: directions differ by 0.001° (median) and 0.07° (max) at 1e-7, 0.0° at 1e-9 for 1.4× the time.
 EDGE_CG_RTOL = 1e-7
+#: ... and the split that starts it: only a start, so looser than the split's own (1.97M edges:
+#: 3.9 → 2.6 s for the start, the CG's iterations unchanged).
+EDGE_CG_START_RTOL = 1e-6
 #: The edge CG's preconditioner solves the harmonic forms exactly up to this many of them (two scalar
 #: solves each to find them); beyond it they are left to the iteration.
 MAX_HARMONIC_FORMS = 16
@@ -356,7 +359,7 @@ def _edge_cg(mesh: TriMesh, constraints: FieldConstraints) -> tuple[np.ndarray, 
     """
     A, diagonal, rhs = _equation1_operator(mesh, constraints)
     problems = _scalar_problems(mesh, with_triangles=True)
-    x = split.split_one_form(mesh, constraints, problems)
+    x = split.split_one_form(mesh, constraints, problems, EDGE_CG_START_RTOL)
     D, D0, D1 = problems.inverse_star1, problems.d0, problems.d1
     count = harmonic_form_count(mesh)
     # M vanishes on the harmonic forms, where only the edges' (weak) pull and the regularisation hold
