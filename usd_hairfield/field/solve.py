@@ -311,7 +311,7 @@ def _scalar_problems(mesh: TriMesh, with_triangles: bool) -> ScalarProblems:
         K = (D1 @ sparse.diags(D) @ D1.T).tocsr()
         groups, open_group = split.triangle_groups(mesh, valid)
         first = np.unique(groups, return_index=True)[1]
-        centroids = mesh.points[mesh.triangles[valid]].mean(axis=1)
+        centroids = sum(geometry.triangle_corners(mesh))[valid] / 3.0
         return groups, open_group, _grounded_solver(K, first[~open_group], centroids, 0.6 * spacing)
 
     with ThreadPoolExecutor(SOLVE_THREADS) as threads:
