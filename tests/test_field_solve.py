@@ -291,6 +291,26 @@ def test_edge_cg_matches_the_direct_solve_on_a_torus():
     assert angles(iterative, reference).max() < 0.5
 
 
+@pytest.mark.parametrize("edges", [False, True])
+def test_small_meshes_with_harmonic_forms_or_edges_take_the_dense_cg(edges):
+    # A small torus (genus 1): without edge constraints the split would miss its harmonic part, with
+    # them the split ignores them; the edge CG with dense scalar solves gives the direct answer.
+    mesh = torus(24, 12)
+    assert solve.is_small(mesh) and solve.harmonic_form_count(mesh) == 2
+    vertex = np.zeros(mesh.n_points)
+    vertex[np.argmax(mesh.points[:, 0])], vertex[np.argmin(mesh.points[:, 0])] = -1.0, 1.0
+    value, weight = _equator_edges(mesh) if edges else (None, None)
+    constraints = constraints_for(mesh, vertex=vertex, edge_value=value, edge_weight=weight)
+    reference, _ = solve_one_form(mesh, constraints, method="direct")
+    dense, iterations = solve._edge_cg(mesh, constraints, dense=True)
+    assert np.linalg.norm(dense - reference) < 1e-5 * np.linalg.norm(reference)
+    assert iterations <= 30
+    triangle, barycentric, _ = random_points(mesh)
+    auto = solve_field(mesh, constraints).directions(mesh, triangle, barycentric)
+    direct = solve_field(mesh, constraints, method="direct").directions(mesh, triangle, barycentric)
+    assert angles(auto, direct).max() < 0.5
+
+
 def test_edge_cg_iterations_do_not_grow_with_the_resolution():
     # Jacobi CG needed 187 → 356 iterations from level 4 to 5 (and ~1200 at level 7); the split-based
     # preconditioner keeps the count about constant (11 at both here).

@@ -55,7 +55,9 @@ Methods
 ``"cg"``      Flexible conjugate gradients on Equation 1 started from the split solution of the vertex
     and triangle constraints, preconditioned by M's inverse in the split's terms (two scalar solves
     for the gradient part, two for the curl part, the harmonic forms exactly, Jacobi for the rest), so
-    the iteration count does not grow with the resolution (see :func:`_edge_cg`).
+    the iteration count does not grow with the resolution (see :func:`_edge_cg`). On small meshes
+    (:func:`is_small`) the scalar solves are dense and no scipy is loaded: ``"auto"`` takes it there
+    for edge constraints and for meshes with harmonic forms, where it converges to the direct answer.
 """
 
 from __future__ import annotations
@@ -110,9 +112,9 @@ MAX_HARMONIC_FORMS = 16
 #: Threads of the split's set-up and of the edge CG's preconditioner (vertex and triangle problems
 #: side by side).
 SOLVE_THREADS = min(2, os.cpu_count() or 1)
-#: Spheres and discs without edge constraints whose scalar problems have at most this many unknowns
-#: are solved densely (``split.dense_problems``): the mouse (846 points) in 10 ms and without
-#: loading scipy at all, 0.2 s of a small coat's start-up.
+#: Scalar problems of at most this many unknowns are solved densely (``split.dense_problems``):
+#: the split of small spheres and discs, the edge CG of other small meshes. The mouse (846 points)
+#: takes 10 ms and never loads scipy, 0.2 s of a small coat's start-up.
 DENSE_MAX_UNKNOWNS = 2000
 
 METHODS = ("auto", "direct", "split", "cg", "dense")
@@ -172,15 +174,20 @@ def equation1(mesh: TriMesh, constraints: FieldConstraints) -> tuple[sparse.csr_
     return (M + sparse.diags(weight + shift)).tocsr(), rhs
 
 
-def _equation1_operator(mesh: TriMesh, constraints: FieldConstraints):
+def _equation1_operator(mesh: TriMesh, constraints: FieldConstraints, dense: bool):
     """Equation 1 as products with the DEC operators, never assembled (for CG: at 2M edges the
     assembly costs 5 s and a product with the assembled matrix more than these four sparse ones).
+    ``dense``: small meshes apply d0 and d1 with numpy (:class:`split.Incidence`), without scipy.
 
     Returns ``(matvec, diagonal, rhs)``; the diagonal is M's own, term by term.
     """
     (star0, star1, star2), weight, rhs = _equation1_terms(mesh, constraints)
-    D0, D1 = dec.d0(mesh), dec.d1(mesh)
-    D0T, D1T = D0.T.tocsr(), D1.T.tocsr()
+    if dense:
+        D0, D1 = split.d0_incidence(mesh), split.d1_incidence(mesh)
+        D0T, D1T = D0.T, D1.T
+    else:
+        D0, D1 = dec.d0(mesh), dec.d1(mesh)
+        D0T, D1T = D0.T.tocsr(), D1.T.tocsr()
     # (d1ᵀ ⋆2 d1)_ee sums ⋆2 over the edge's triangles; (⋆1 d0 ⋆0⁻¹ d0ᵀ ⋆1)_ee = ⋆1² (1/⋆0 at both ends).
     diagonal = (np.bincount(mesh.tri_edges.ravel(), weights=np.repeat(star2, 3), minlength=mesh.n_edges)
                 + star1 ** 2 * (1.0 / star0[mesh.edges]).sum(axis=1))
@@ -199,8 +206,8 @@ def _equation1_terms(mesh: TriMesh, constraints: FieldConstraints):
     areas = geometry.triangle_areas(mesh)
     star0, star1, star2 = dec.star0(mesh, areas), dec.star1(mesh), dec.star2(mesh, areas)
     weight, target = edge_penalty(mesh, constraints)
-    rhs = (star1 * (dec.d0(mesh) @ (constraints.vertex / star0))
-           + dec.d1(mesh).T @ (star2 * constraints.triangle) + weight * target)
+    rhs = (star1 * (split.d0_incidence(mesh) @ (constraints.vertex / star0))
+           + split.d1_incidence(mesh).T @ (star2 * constraints.triangle) + weight * target)
     return (star0, star1, star2), weight, rhs
 
 
@@ -342,11 +349,17 @@ def solve_dense(mesh: TriMesh, constraints: FieldConstraints) -> np.ndarray:
 
 
 def solve_cg(mesh: TriMesh, constraints: FieldConstraints) -> np.ndarray:
-    """(e,) Equation 1 by preconditioned flexible CG, started from :func:`solve_split`."""
-    return _edge_cg(mesh, constraints)[0]
+    """(e,) Equation 1 by preconditioned flexible CG, started from the split: with dense scalar
+    solves on small meshes (:func:`is_small`), multigrid ones on large."""
+    return _edge_cg(mesh, constraints, dense=is_small(mesh))[0]
 
 
-def _edge_cg(mesh: TriMesh, constraints: FieldConstraints) -> tuple[np.ndarray, int]:
+def is_small(mesh: TriMesh) -> bool:
+    """Whether both scalar problems have at most ``DENSE_MAX_UNKNOWNS`` unknowns (dense solves)."""
+    return max(mesh.n_points, len(mesh.triangles)) <= DENSE_MAX_UNKNOWNS
+
+
+def _edge_cg(mesh: TriMesh, constraints: FieldConstraints, dense: bool = False) -> tuple[np.ndarray, int]:
     """Equation 1 with edge constraints: ``(one_form, iterations)``.
 
     The preconditioner is M's own inverse in the split's terms, plus Jacobi for the rest (the edges'
@@ -357,8 +370,8 @@ def _edge_cg(mesh: TriMesh, constraints: FieldConstraints) -> tuple[np.ndarray, 
     to the next and the outer CG is the flexible (Polak–Ribière) one. Its iteration count does not
     grow with the resolution (9–11 from 30k to 491k edges, against 356–1193 for Jacobi CG).
     """
-    A, diagonal, rhs = _equation1_operator(mesh, constraints)
-    problems = _scalar_problems(mesh, with_triangles=True)
+    A, diagonal, rhs = _equation1_operator(mesh, constraints, dense)
+    problems = split.dense_problems(mesh, True) if dense else _scalar_problems(mesh, with_triangles=True)
     x = split.split_one_form(mesh, constraints, problems, EDGE_CG_START_RTOL)
     D, D0, D1 = problems.inverse_star1, problems.d0, problems.d1
     count = harmonic_form_count(mesh)
@@ -482,13 +495,15 @@ def solve_one_form(mesh: TriMesh, constraints: FieldConstraints, *, method: str 
         raise ValueError(f"unknown field solve method {method!r}; expected one of {METHODS}")
     check_constraints(mesh, constraints)
     if method == "auto":
-        if constraints.has_edges:
-            method = "direct" if mesh.n_edges <= DIRECT_MAX_EDGES_WITH_EDGE_CONSTRAINTS else "cg"
-        elif not has_harmonic_forms(mesh):
+        if not constraints.has_edges and not has_harmonic_forms(mesh):
             unknowns = max(mesh.n_points,
                            len(mesh.triangles) if split.needs_triangle_problem(mesh, constraints) else 0)
             method = ("dense" if unknowns <= DENSE_MAX_UNKNOWNS else
                       "split" if mesh.n_edges > SPLIT_MIN_EDGES else "direct")
+        elif is_small(mesh):
+            method = "cg"                    # dense scalar solves: no scipy, the direct answer
+        elif constraints.has_edges:
+            method = "direct" if mesh.n_edges <= DIRECT_MAX_EDGES_WITH_EDGE_CONSTRAINTS else "cg"
         else:
             method = "direct" if mesh.n_edges <= DIRECT_MAX_EDGES else "split"
     solver = {"direct": solve_direct, "split": solve_split, "cg": solve_cg, "dense": solve_dense}[method]

@@ -74,8 +74,9 @@ def d0_incidence(mesh: TriMesh) -> Incidence:
                      (e, mesh.n_points))
 
 
-def d1_incidence(mesh: TriMesh, valid: np.ndarray) -> Incidence:
-    """``dec.d1`` restricted to the valid triangles' rows, as an :class:`Incidence`."""
+def d1_incidence(mesh: TriMesh, valid: np.ndarray | None = None) -> Incidence:
+    """``dec.d1`` as an :class:`Incidence`, restricted to the ``valid`` triangles' rows when given."""
+    valid = np.ones(len(mesh.triangles), dtype=bool) if valid is None else valid
     rows = np.repeat(np.arange(int(valid.sum())), 3)
     return Incidence(rows, mesh.tri_edges[valid].ravel(), mesh.tri_edge_sign[valid].ravel().astype(np.float64),
                      (int(valid.sum()), mesh.n_edges))
@@ -180,13 +181,22 @@ def dense_problems(mesh: TriMesh, with_triangles: bool) -> ScalarProblems:
                           triangle_groups_, open_group, solve_triangle)
 
 
-def _grounded_lu(A: np.ndarray, ground: np.ndarray):
-    """``solve(rhs, rtol)`` for a dense PSD ``A`` whose kernel is the constants on groups: one
-    unknown of each group (``ground``) gets the mean |diagonal| added (in place), as the sparse
-    solver does."""
+def _grounded_lu(A: np.ndarray, ground: np.ndarray) -> "_DenseSolver":
+    """A solver for a dense PSD ``A`` whose kernel is the constants on groups: one unknown of each
+    group (``ground``) gets the mean |diagonal| added (in place), as the sparse solver does."""
     A[ground, ground] += max(np.abs(np.diag(A)).mean(), np.finfo(np.float64).tiny)
+    return _DenseSolver(A)
 
-    def solve(rhs: np.ndarray, rtol: float) -> np.ndarray:
-        return np.linalg.solve(A, rhs)
 
-    return solve
+class _DenseSolver:
+    """``solver(rhs, rtol)``: an LU solve the first time; from the second on (the edge CG's
+    preconditioner solves four times per iteration) the kept inverse, so a solve is one product."""
+
+    def __init__(self, A: np.ndarray):
+        self._A, self._inverse, self._solves = A, None, 0
+
+    def __call__(self, rhs: np.ndarray, rtol: float) -> np.ndarray:
+        self._solves += 1
+        if self._inverse is None and self._solves > 1:
+            self._inverse = np.linalg.inv(self._A)
+        return np.linalg.solve(self._A, rhs) if self._inverse is None else self._inverse @ rhs
