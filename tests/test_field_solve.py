@@ -311,6 +311,21 @@ def test_small_meshes_with_harmonic_forms_or_edges_take_the_dense_cg(edges):
     assert angles(auto, direct).max() < 0.5
 
 
+def test_a_small_mesh_with_many_holes_is_solved_directly():
+    # 25 holes: more harmonic forms than the edge CG resolves exactly, so "auto" takes the LU.
+    plane = grid_plane(11, 11, 1.0)
+    quads = plane.face_vertex_indices.reshape(-1, 4)
+    i, j = np.divmod(np.arange(len(quads)), 11)
+    keep = ~((i % 2 == 1) & (j % 2 == 1))
+    mesh = build_trimesh(plane.points, np.full(int(keep.sum()), 4), quads[keep].ravel())
+    assert solve.harmonic_form_count(mesh) == 25 > solve.MAX_HARMONIC_FORMS
+    vertex = np.zeros(mesh.n_points)
+    vertex[0], vertex[-1] = -1.0, 1.0
+    constraints = constraints_for(mesh, vertex=vertex)
+    reference, _ = solve_one_form(mesh, constraints, method="direct")
+    assert np.array_equal(solve_one_form(mesh, constraints)[0], reference)
+
+
 def test_edge_cg_iterations_do_not_grow_with_the_resolution():
     # Jacobi CG needed 187 → 356 iterations from level 4 to 5 (and ~1200 at level 7); the split-based
     # preconditioner keeps the count about constant (11 at both here).

@@ -500,7 +500,7 @@ def solve_one_form(mesh: TriMesh, constraints: FieldConstraints, *, method: str 
                            len(mesh.triangles) if split.needs_triangle_problem(mesh, constraints) else 0)
             method = ("dense" if unknowns <= DENSE_MAX_UNKNOWNS else
                       "split" if mesh.n_edges > SPLIT_MIN_EDGES else "direct")
-        elif is_small(mesh):
+        elif is_small(mesh) and harmonic_form_count(mesh) <= MAX_HARMONIC_FORMS:
             method = "cg"                    # dense scalar solves: no scipy, the direct answer
         elif constraints.has_edges:
             method = "direct" if mesh.n_edges <= DIRECT_MAX_EDGES_WITH_EDGE_CONSTRAINTS else "cg"
