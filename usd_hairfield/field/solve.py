@@ -366,9 +366,10 @@ def _edge_cg(mesh: TriMesh, constraints: FieldConstraints, dense: bool = False) 
     penalty, harmonic forms). On a sphere or disc every 1-form is ``d0 α + D d1ᵀ β`` and the two parts
     are M-orthogonal (``d1 d0 = 0``), with ``d0ᵀ M d0 = L ⋆0⁻¹ L`` and ``(D d1ᵀ)ᵀ M (D d1ᵀ) = K ⋆2 K``
     when D = ⋆1⁻¹; so ``M⁻¹ = d0 L⁻¹ ⋆0 L⁻¹ d0ᵀ + D d1ᵀ K⁻¹ ⋆2⁻¹ K⁻¹ d1 D``. Each L⁻¹ and K⁻¹ is a
-    loose multigrid CG (``INNER_RTOL``), so the preconditioner varies a little from one application
-    to the next and the outer CG is the flexible (Polak–Ribière) one. Its iteration count does not
-    grow with the resolution (9–11 from 30k to 491k edges, against 356–1193 for Jacobi CG).
+    loose multigrid CG (``INNER_RTOL``) — or, with ``dense``, a dense solve — so the preconditioner
+    may vary a little from one application to the next and the outer CG is the flexible
+    (Polak–Ribière) one. Its iteration count does not grow with the resolution (9–11 from 30k to
+    491k edges, against 356–1193 for Jacobi CG).
     """
     A, diagonal, rhs = _equation1_operator(mesh, constraints, dense)
     problems = split.dense_problems(mesh, True) if dense else _scalar_problems(mesh, with_triangles=True)
