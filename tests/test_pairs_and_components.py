@@ -46,6 +46,14 @@ def test_close_pairs_between_two_sets():
         assert as_set(i, j, False) == brute_pairs(points, radius, others)
 
 
+def test_close_pairs_of_points_spanning_many_million_radii():
+    # A tight cluster and a far point 10¹⁵ radii away: one cube per radius would overflow the keys.
+    rng = np.random.default_rng(6)
+    points = np.concatenate([rng.random((400, 3)) * 1e-3, [[1e12, 1e12, 1e12]]])
+    i, j = close_pairs(points, 2e-4)
+    assert as_set(i, j, True) == brute_pairs(points, 2e-4) and len(i) > 0
+
+
 def test_close_pairs_of_nothing():
     empty = np.zeros((0, 3))
     assert len(close_pairs(empty, 0.1)[0]) == 0

@@ -17,6 +17,8 @@ import numpy as np
 _FORWARD = (((0, 0), (1,)), ((0, 1), (-1, 0, 1)), ((1, -1), (-1, 0, 1)), ((1, 0), (-1, 0, 1)),
             ((1, 1), (-1, 0, 1)))
 _ALL = tuple(((dx, dy), (-1, 0, 1)) for dx in (-1, 0, 1) for dy in (-1, 0, 1))
+#: Cubes per axis at most (2²⁰: keys below 2⁶³).
+_MAX_CUBES_PER_AXIS = float(1 << 20)
 #: Beyond every real cube key: pads the key list so that looking two cubes ahead never leaves it.
 _PAST = np.iinfo(np.int64).max
 
@@ -33,8 +35,8 @@ class _Cubes:
     count: np.ndarray
 
     @classmethod
-    def of(cls, points: np.ndarray, low: np.ndarray, radius: float, dims: np.ndarray) -> "_Cubes":
-        cell = ((points - low) * (1.0 / radius)).astype(np.int64)
+    def of(cls, points: np.ndarray, low: np.ndarray, cube: float, dims: np.ndarray) -> "_Cubes":
+        cell = ((points - low) * (1.0 / cube)).astype(np.int64)
         cell += 1                                                           # a cube of margin
         keys = (cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]
         order = np.argsort(keys)
@@ -56,9 +58,12 @@ def close_pairs(points: np.ndarray, radius: float, others: np.ndarray | None = N
     # Column by column: reductions along the short axis of an (n, 3) array are several times slower.
     low = np.array([both[:, k].min() for k in range(3)])
     high = np.array([both[:, k].max() for k in range(3)])
-    dims = ((high - low) * (1.0 / radius)).astype(np.int64) + 3
-    query = _Cubes.of(points, low, radius, dims)
-    found = query if others is None else _Cubes.of(others, low, radius, dims)
+    # Cubes at least a radius wide; wider when the points span more than 2²⁰ radii, so that the
+    # cube keys fit an int64 (more candidates then, the same pairs).
+    cube = max(radius, float((high - low).max()) / _MAX_CUBES_PER_AXIS)
+    dims = ((high - low) * (1.0 / cube)).astype(np.int64) + 3
+    query = _Cubes.of(points, low, cube, dims)
+    found = query if others is None else _Cubes.of(others, low, cube, dims)
     parts = []
     if others is None:
         several = np.flatnonzero(query.count > 1)
