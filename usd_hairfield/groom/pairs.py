@@ -1,4 +1,4 @@
-"""Pairs of points closer than a radius, by a grid of cubes one radius wide (numpy only).
+"""Pairs of points closer than a radius, by a grid of cubes at least one radius wide (numpy only).
 
 Two points closer than the radius lie in the same cube or in neighbouring ones. The points are
 sorted by cube; the cubes of a column along z are consecutive in that order, so the (up to three)
