@@ -20,8 +20,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
-from make_icosphere import equator_edges  # noqa: E402
-from meshes import icosphere_arrays  # noqa: E402
+from meshes import equator_edges, icosphere_arrays  # noqa: E402
 from usd_hairfield.field import FieldConstraints, interpolate_field, solve_one_form  # noqa: E402
 from usd_hairfield.mesh.topology import build_trimesh  # noqa: E402
 

@@ -16,7 +16,7 @@ from pxr import Usd, UsdGeom, Vt
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from meshes import icosphere_arrays  # noqa: E402
+from meshes import equator_edges, icosphere_arrays  # noqa: E402
 from usd_hairfield.schema.authoring import (  # noqa: E402
     apply_hair_field, set_edge_constraints, set_face_constraints, set_vertex_constraints)
 
@@ -49,18 +49,6 @@ def _equator_edges(points: np.ndarray, faces: np.ndarray) -> list:
     on, eastwards = equator_edges(points, edges, up=1)
     oriented = np.where(eastwards[:, None], edges, edges[:, ::-1])[on]
     return [((int(a), int(b)), 1.0) for a, b in oriented]
-
-
-def equator_edges(points: np.ndarray, edges: np.ndarray, up: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(on, eastwards)``, (e,) bools: the edges within 0.6 mean edge lengths of the equator of axis
-    ``up`` that run east–west, and whether each runs tail → head eastwards about that axis."""
-    p = points[edges]
-    tangent = p[:, 1] - p[:, 0]
-    length = np.linalg.norm(tangent, axis=1)
-    east = np.cross(np.eye(3)[up], p.mean(axis=1))
-    along = np.einsum("ij,ij->i", tangent / length[:, None], east / np.linalg.norm(east, axis=1)[:, None])
-    on = (np.abs(p[:, :, up]).max(axis=1) < 0.6 * length.mean()) & (np.abs(along) > 0.7)
-    return on, along > 0
 
 
 if __name__ == "__main__":

@@ -110,3 +110,15 @@ def merged(*meshes: TriMesh) -> TriMesh:
     points = np.concatenate([m.points for m in meshes])
     triangles = np.concatenate([m.triangles + o for m, o in zip(meshes, offsets)])
     return build_trimesh(points, np.full(len(triangles), 3), triangles.ravel())
+
+
+def equator_edges(points: np.ndarray, edges: np.ndarray, up: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(on, eastwards)``, (e,) bools: the edges within 0.6 mean edge lengths of the equator of axis
+    ``up`` that run east–west, and whether each runs tail → head eastwards about that axis."""
+    p = points[edges]
+    tangent = p[:, 1] - p[:, 0]
+    length = np.linalg.norm(tangent, axis=1)
+    east = np.cross(np.eye(3)[up], p.mean(axis=1))
+    along = np.einsum("ij,ij->i", tangent / length[:, None], east / np.linalg.norm(east, axis=1)[:, None])
+    on = (np.abs(p[:, :, up]).max(axis=1) < 0.6 * length.mean()) & (np.abs(along) > 0.7)
+    return on, along > 0

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from meshes import grid_plane, icosphere, merged, torus, uv_sphere
+from meshes import equator_edges, grid_plane, icosphere, merged, torus, uv_sphere
 from usd_hairfield.errors import ConstraintError
 from usd_hairfield.field import FieldConstraints, dec, solve_field, solve_one_form
 from usd_hairfield.field import solve
@@ -332,14 +332,9 @@ def test_edge_cg_iterations_do_not_grow_with_the_resolution():
     counts = []
     for level in (3, 5):
         mesh = icosphere(level)
-        p = mesh.points[mesh.edges]
-        length = np.linalg.norm(p[:, 1] - p[:, 0], axis=1)
-        east = np.cross([0.0, 0.0, 1.0], p.mean(axis=1))
-        along = np.einsum("ij,ij->i", (p[:, 1] - p[:, 0]) / length[:, None],
-                          east / np.linalg.norm(east, axis=1)[:, None])
-        on = (np.abs(p[:, :, 2]).max(axis=1) < 0.6 * length.mean()) & (np.abs(along) > 0.7)
-        constraints = constraints_for(mesh, vertex=poles(mesh), edge_value=on * np.sign(along),
-                                      edge_weight=10.0 * on)
+        on, eastwards = equator_edges(mesh.points, mesh.edges, up=2)
+        constraints = constraints_for(mesh, vertex=poles(mesh), edge_weight=10.0 * on,
+                                      edge_value=on * np.where(eastwards, 1.0, -1.0))
         one_form, iterations = solve._edge_cg(mesh, constraints)
         reference = solve.solve_direct(mesh, constraints)
         assert np.linalg.norm(one_form - reference) < 1e-5 * np.linalg.norm(reference)
@@ -356,9 +351,7 @@ def test_wrong_constraint_sizes_are_a_clear_error():
 
 
 def test_harmonic_forms_are_told_apart_by_the_euler_characteristic():
-    from usd_hairfield.field.solve import has_harmonic_forms
-
-    assert not has_harmonic_forms(icosphere(2))       # sphere, χ = 2
-    assert not has_harmonic_forms(grid_plane(4, 4))   # disc, χ = 1
-    assert has_harmonic_forms(torus(12, 6))           # torus, χ = 0
-    assert has_harmonic_forms(merged(icosphere(1), torus(12, 6)))
+    assert solve.harmonic_form_count(icosphere(2)) == 0        # sphere, χ = 2
+    assert solve.harmonic_form_count(grid_plane(4, 4)) == 0    # disc, χ = 1
+    assert solve.harmonic_form_count(torus(12, 6)) == 2        # torus, χ = 0
+    assert solve.harmonic_form_count(merged(icosphere(1), torus(12, 6))) == 2

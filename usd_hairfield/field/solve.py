@@ -467,10 +467,6 @@ def harmonic_form_count(mesh: TriMesh) -> int:
     return int(np.clip(count[faces > 0], 0, None).sum())
 
 
-def has_harmonic_forms(mesh: TriMesh) -> bool:
-    """Whether some connected piece carries harmonic 1-forms (is neither a sphere nor a disc)."""
-    return harmonic_form_count(mesh) > 0
-
 
 def solve_one_form(mesh: TriMesh, constraints: FieldConstraints, *, method: str = "auto"
                    ) -> tuple[np.ndarray, tuple[int, ...]]:
@@ -496,12 +492,13 @@ def solve_one_form(mesh: TriMesh, constraints: FieldConstraints, *, method: str 
         raise ValueError(f"unknown field solve method {method!r}; expected one of {METHODS}")
     check_constraints(mesh, constraints)
     if method == "auto":
-        if not constraints.has_edges and not has_harmonic_forms(mesh):
+        harmonic = harmonic_form_count(mesh)
+        if not constraints.has_edges and not harmonic:
             unknowns = max(mesh.n_points,
                            len(mesh.triangles) if split.needs_triangle_problem(mesh, constraints) else 0)
             method = ("dense" if unknowns <= DENSE_MAX_UNKNOWNS else
                       "split" if mesh.n_edges > SPLIT_MIN_EDGES else "direct")
-        elif is_small(mesh) and harmonic_form_count(mesh) <= MAX_HARMONIC_FORMS:
+        elif is_small(mesh) and harmonic <= MAX_HARMONIC_FORMS:
             method = "cg"                    # dense scalar solves: no scipy, the direct answer
         elif constraints.has_edges:
             method = "direct" if mesh.n_edges <= DIRECT_MAX_EDGES_WITH_EDGE_CONSTRAINTS else "cg"
