@@ -1,0 +1,86 @@
+"""Pinned output: the hair layers of the paper's four models and of one coat with maps, regions and
+guides hash to known values.
+
+A refactor must not change one byte of what users get. A change that alters the output on purpose
+updates the hash here in the same commit and says why in its message.
+
+The hash is of the hair layer's full text (``Sdf.Layer.ExportToString``: every prim, attribute, value
+and metadata, floats at full precision), so it does not depend on the crate (``.usdc``) file version of
+the installed usd-core; the direction map is hashed by its pixels as OpenImageIO reads them back.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pxr import Sdf, UsdGeom
+
+import usd_hairfield
+from usd_hairfield.schema import authoring
+
+from meshes import icosphere_arrays
+from usd_scenes import define_mesh, new_stage
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "paper"
+
+PINNED_HAIR_LAYERS = {
+    "kappa0_plane": "f77b778d995a02ebc7efbd9d37dc0cac61e5f29de8f924aeda7cf7c0de945421",
+    "kappa1_icosphere": "50c948e33424b4164659a5348158ae2e4eaba9b7cbe873c72c5ccca472ee439f",
+    "kappa2_sphere": "81ca28da879967c917764ee340b022e2ab755f17d7e5f1f834398adbfdbe0d21",
+    "kappa3_mouse": "82aa8aac3f209223fa961e63e4a5358c72d8e6ab3c34137fc5abf06f96bf43ce",
+    "regions_maps_guides": "d220c63840516321da9854433142002de7704f7d56600c73fb712dd2c194a742",
+}
+PINNED_DIRECTION_MAP = "2fd2fe7c25af1dc8bc849abe107aa734ae0635b38a4d69089833ed42ff7a2fa4"
+
+
+def _layer_hash(path: Path) -> str:
+    return hashlib.sha256(Sdf.Layer.FindOrOpen(str(path)).ExportToString().encode()).hexdigest()
+
+
+@pytest.mark.parametrize("model", ["kappa0_plane", "kappa1_icosphere", "kappa2_sphere", "kappa3_mouse"])
+def test_paper_models_hair_layers_are_pinned(tmp_path, model):
+    source = tmp_path / f"{model}.usda"
+    shutil.copy(EXAMPLES / source.name, source)
+    result = usd_hairfield.process(source)
+    assert _layer_hash(result.hair_layer) == PINNED_HAIR_LAYERS[model]
+
+
+def _regions_maps_guides_asset(path: Path) -> Path:
+    """An icosphere with spherical UVs, a source and a sink, two regions blended over 0.2 units, a
+    hair type override and a map to bake."""
+    points, faces = icosphere_arrays(3, 1.0)
+    stage = new_stage(path)
+    world = UsdGeom.Xform.Define(stage, "/World")
+    stage.SetDefaultPrim(world.GetPrim())
+    prim = define_mesh(stage, "/World/Ball", points, np.full(len(faces), 3), faces.ravel())
+    u = 0.5 + np.arctan2(points[:, 1], points[:, 0]) / (2 * np.pi)
+    v = 0.5 + np.arcsin(np.clip(points[:, 2], -1, 1)) / np.pi
+    UsdGeom.PrimvarsAPI(prim).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray,
+                                            UsdGeom.Tokens.vertex).Set(np.stack([u, v], 1).astype(np.float32))
+    authoring.apply_hair_field(prim, count=6000, seed=3, lift_angle=25.0, region_blend=0.2,
+                               bake_direction_map=True, direction_map_resolution=64)
+    north, south = int(np.argmax(points[:, 2])), int(np.argmin(points[:, 2]))
+    authoring.set_vertex_constraints(prim, {north: -1.0, south: 1.0})
+    centres = points[faces].mean(axis=1)
+    authoring.add_region(prim, "cap", np.flatnonzero(centres[:, 2] > 0.5), 90.0)
+    authoring.add_region(prim, "belt", np.flatnonzero(np.abs(centres[:, 2]) < 0.2), 30.0)
+    authoring.set_hair_type(prim, "guard", fraction=0.1, length_mean=9.0)
+    stage.GetRootLayer().Save()
+    return path
+
+
+def test_coat_with_maps_regions_and_guides_is_pinned(tmp_path):
+    import OpenImageIO as oiio
+
+    result = usd_hairfield.process(_regions_maps_guides_asset(tmp_path / "ball.usda"))
+    layer = Sdf.Layer.FindOrOpen(str(result.hair_layer))
+    assert layer.GetPrimAtPath("/World/Ball_hair/field"), "the guides are part of what is pinned"
+    assert _layer_hash(result.hair_layer) == PINNED_HAIR_LAYERS["regions_maps_guides"]
+    image = oiio.ImageBuf(str(tmp_path / "textures" / "World_Ball_direction.exr"))
+    pixels = np.ascontiguousarray(image.get_pixels(oiio.FLOAT), dtype=np.float32)
+    assert not image.has_error and pixels.shape == (64, 64, 4)
+    assert hashlib.sha256(pixels.tobytes()).hexdigest() == PINNED_DIRECTION_MAP
