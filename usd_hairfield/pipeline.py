@@ -20,9 +20,10 @@ from .errors import HairFieldError, InputError
 from .field.constraints import FieldConstraints
 from .field.interpolate import TangentField, solve_field
 from .groom.coat import grow_chunk, plan_coat
-from .groom.request import CoatRequest, DensityPrimvar, Region
+from .groom.request import CoatRequest, coat_request
 from .io import curves as curve_io
 from .io import layers
+from .io.density_map import painted_density_scale
 from .io.guides import define_guides, field_guides
 from .mesh.constraints import field_constraints
 from .mesh.frames import follow_skin, skin_frames
@@ -183,7 +184,8 @@ def _read_job(prim: Usd.Prim, opts: ProcessOptions) -> _MeshJob:
     time = Usd.TimeCode.Default() if source.rest_time is None else Usd.TimeCode(source.rest_time)
     down = to_mesh_local(prim, world_down(source.up_axis), time)
     wind = down if opts.wind_direction is None else to_mesh_local(prim, opts.wind_direction, time)
-    request = coat_request(source, method=opts.method, max_hairs=opts.max_hairs, wind_direction=wind)
+    request = coat_request(source, method=opts.method, max_hairs=opts.max_hairs, wind_direction=wind,
+                           density_scale=painted_density_scale(source))
     constraints = field_constraints(source.mesh, source.vertex_constraint, source.face_constraint,
                                     source.edge_constraint, source.edge_weight)
     return _MeshJob(str(prim.GetPath()), source, constraints, down, request)
@@ -288,40 +290,6 @@ def _skip_instance(prim: Usd.Prim) -> None:
                 "instance proxies; groom the referenced asset itself (its hair is then instanced "
                 "with it) or set instanceable = false on %s", prim.GetPath(), root.GetPath(),
                 root.GetPath())
-
-
-def coat_request(source: MeshInput, *, method: str, max_hairs: int | None,
-                 wind_direction=(0.0, -1.0, 0.0)) -> CoatRequest:
-    """The groom stage's request for one mesh."""
-    density = None
-    if source.density_values is not None:
-        density = DensityPrimvar(source.density_values, source.density_interpolation)
-    density_scale = None
-    if source.density_map and source.st is None:
-        log.warning("%s: %s is ignored because the mesh has no primvars:st", source.prim_path,
-                    tokens.DENSITY_MAP)
-    elif source.density_map:
-        density_scale = _painted_scale(source)
-    return CoatRequest(
-        preset=source.params.preset, count=source.params.count, seed=source.params.seed,
-        lift_angle=source.params.lift_angle, length_scale=source.params.length_scale,
-        region_blend=source.params.region_blend, mm_per_unit=source.meters_per_unit * 1000.0,
-        regions=tuple(Region(r.name, r.faces, r.density) for r in source.regions),
-        density=density, density_scale=density_scale, hair_types=source.hair_types, method=method,
-        wind_direction=tuple(float(x) for x in wind_direction), max_hairs=max_hairs)
-
-
-def _painted_scale(source: MeshInput) -> np.ndarray:
-    """(m, 3) the painted density map (first channel, 0..1) at every triangle corner's UV.
-
-    The map scales the density at the corners, so its detail is resolved at the mesh's resolution.
-    """
-    m = len(source.mesh.triangles)
-    corners = np.repeat(np.arange(m), 3)
-    weights = np.tile(np.eye(3), (m, 1))
-    from .io.density_map import read_density_map  # OpenImageIO loads only when a map is used
-
-    return read_density_map(source.density_map, source.st, corners, weights).reshape(m, 3)
 
 
 def _write_mesh(stage: Usd.Stage, job: _MeshJob, tangent_field, plan, warnings: list,

@@ -6,13 +6,19 @@ units, densities in hairs per mm² (the unit of the biology literature), angles 
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Mapping
+from typing import TYPE_CHECKING, Mapping
 
 import numpy as np
 
 from ..errors import InputError
+
+if TYPE_CHECKING:  # the mesh stage's plain output; groom never loads pxr
+    from ..mesh.read import MeshInput
+
+log = logging.getLogger("usd_hairfield")
 
 INTERPOLATIONS = ("constant", "uniform", "vertex", "faceVarying")
 METHODS = ("field", "wind")
@@ -107,3 +113,22 @@ def check_request(request: CoatRequest) -> None:
     if request.density is not None and request.density.interpolation not in INTERPOLATIONS:
         raise InputError(f"primvars:hairfield:density has unsupported interpolation "
                          f"{request.density.interpolation!r}")
+
+
+def coat_request(source: "MeshInput", *, method: str, max_hairs: int | None,
+                 wind_direction=(0.0, -1.0, 0.0), density_scale: np.ndarray | None = None) -> CoatRequest:
+    """The groom stage's request for one mesh read by the mesh stage.
+
+    ``density_scale`` is the painted density map sampled at the triangle corners
+    (:func:`usd_hairfield.io.density_map.painted_density_scale`), None where there is none.
+    """
+    density = None
+    if source.density_values is not None:
+        density = DensityPrimvar(source.density_values, source.density_interpolation)
+    return CoatRequest(
+        preset=source.params.preset, count=source.params.count, seed=source.params.seed,
+        lift_angle=source.params.lift_angle, length_scale=source.params.length_scale,
+        region_blend=source.params.region_blend, mm_per_unit=source.meters_per_unit * 1000.0,
+        regions=tuple(Region(r.name, r.faces, r.density) for r in source.regions),
+        density=density, density_scale=density_scale, hair_types=source.hair_types, method=method,
+        wind_direction=tuple(float(x) for x in wind_direction), max_hairs=max_hairs)

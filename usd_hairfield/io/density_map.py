@@ -7,12 +7,37 @@ border texels extended (clamped) beyond the image.
 
 from __future__ import annotations
 
+import logging
 import os
+from typing import TYPE_CHECKING
 
 import numpy as np
-import OpenImageIO as oiio
 
 from ..errors import MapError
+from ..schema import tokens
+
+if TYPE_CHECKING:
+    from ..mesh.read import MeshInput
+
+log = logging.getLogger("usd_hairfield")
+
+
+def painted_density_scale(source: "MeshInput") -> np.ndarray | None:
+    """(m, 3) the mesh's painted density map (first channel, 0..1) at every triangle corner's UV.
+
+    The map scales the density at the corners, so its detail is resolved at the mesh's resolution.
+    None where the mesh has no map, or has one but no ``primvars:st`` (a warning then).
+    """
+    if not source.density_map:
+        return None
+    if source.st is None:
+        log.warning("%s: %s is ignored because the mesh has no primvars:st", source.prim_path,
+                    tokens.DENSITY_MAP)
+        return None
+    m = len(source.mesh.triangles)
+    corners = np.repeat(np.arange(m), 3)
+    weights = np.tile(np.eye(3), (m, 1))
+    return read_density_map(source.density_map, source.st, corners, weights).reshape(m, 3)
 
 
 def read_density_map(path: str | os.PathLike, st: np.ndarray, triangle: np.ndarray,
@@ -45,6 +70,8 @@ def read_density_map(path: str | os.PathLike, st: np.ndarray, triangle: np.ndarr
 
 def read_image(path: str | os.PathLike) -> np.ndarray:
     """(height, width, channels) float32 pixels of an image file, row 0 at the top, alpha unassociated."""
+    import OpenImageIO as oiio  # loads only when a map is read
+
     config = oiio.ImageSpec()
     # Keep painted or encoded values as stored: no premultiplication by alpha on reading.
     config.attribute("oiio:UnassociatedAlpha", 1)

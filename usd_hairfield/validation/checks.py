@@ -15,11 +15,11 @@ from pxr import Usd, UsdGeom
 from ..errors import BudgetError, HairFieldError
 from ..groom.budget import check_budget, estimate_hairs
 from ..groom.presets import PRESETS, resolve_types
-from ..groom.request import CoatRequest, check_request
+from ..groom.request import CoatRequest, check_request, coat_request
+from ..io.density_map import painted_density_scale
 from ..mesh.read import (PRIMVAR_INTERPOLATIONS, read_hair_types, read_mesh_input, read_params,
                          read_points)
 from ..mesh.topology import build_trimesh, primvar_sizes
-from ..pipeline import coat_request
 from ..schema import tokens
 from . import ERROR, WARNING
 
@@ -235,7 +235,8 @@ def hair_budget(prim: Usd.Prim):
     source = _mesh_input(prim)
     if source is None:
         return []
-    request = coat_request(source, method="field", max_hairs=None)
+    request = coat_request(source, method="field", max_hairs=None,
+                           density_scale=painted_density_scale(source))
     try:
         # Bad settings, types or densities are other validators' findings, not budget problems.
         check_request(request)
