@@ -24,6 +24,7 @@ from .io.atomic import atomic_path
 from .io.layers import open_stage
 from .mesh.geometry import point_normals
 from .mesh.topology import fan_triangulate
+from .ragged import ragged_arange
 from .schema import tokens
 
 COLOR_MODES = ("type", "direction")
@@ -254,8 +255,8 @@ def _rasterise_triangles(screen: np.ndarray, width: int, height: int):
     drawn = np.flatnonzero((box_w * box_h > 0) & (np.abs(area) > 1e-12))
     for part in _chunks(drawn, box_w[drawn] * box_h[drawn]):
         sizes = box_w[part] * box_h[part]
-        t = np.repeat(part, sizes)
-        k = np.arange(len(t)) - np.repeat(np.cumsum(sizes) - sizes, sizes)
+        run, k = ragged_arange(sizes)
+        t = part[run]
         px = x0[t] + k % box_w[t] + 0.5
         py = y0[t] + k // box_w[t] + 0.5
         # Edge functions → screen-space barycentrics.

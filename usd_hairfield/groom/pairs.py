@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..ragged import ragged_arange
+
 #: Neighbouring columns ``(dx, dy)`` and the z steps wanted in each: half of the 26 neighbours
 #: (each pair of cubes once) when a set is searched against itself, all 27 against another set.
 _FORWARD = (((0, 0), (1,)), ((0, 1), (-1, 0, 1)), ((1, -1), (-1, 0, 1)), ((1, 0), (-1, 0, 1)),
@@ -99,6 +101,5 @@ def _every_pair(a: _Cubes, cubes_a: np.ndarray, b: _Cubes, cubes_b: np.ndarray
     if not len(cubes_a) or (count_a.max() == 1 and count_b.max() == 1):
         return start_a, start_b
     n = count_a * count_b
-    row = np.repeat(np.arange(len(n)), n)
-    k = np.arange(len(row)) - np.repeat(np.cumsum(n) - n, n)
+    row, k = ragged_arange(n)
     return start_a[row] + k // count_b[row], start_b[row] + k % count_b[row]

@@ -38,6 +38,7 @@ from ..errors import MapError, OutputError
 from ..mesh.geometry import (normalize_rows, project_to_tangent, triangle_areas, valid_triangles,
                              vertex_normals)
 from ..mesh.topology import TriMesh
+from ..ragged import ragged_arange
 from .atomic import atomic_path
 
 #: File formats the baker writes, by the suffix OpenImageIO chooses the writer from.
@@ -240,9 +241,8 @@ def _rasterise(uv: np.ndarray, usable: np.ndarray, res: int) -> tuple[np.ndarray
 
 def _expand(owner: np.ndarray, first: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``owner[i]`` repeated ``count[i]`` times, with the integers ``first[i] … first[i] + count[i] − 1``."""
-    repeated = np.repeat(owner, count)
-    offset = np.arange(len(repeated), dtype=np.int64) - np.repeat(np.cumsum(count) - count, count)
-    return repeated, np.repeat(first, count) + offset
+    run, offset = ragged_arange(count)
+    return owner[run], first[run] + offset
 
 
 def _x_range(uv: np.ndarray, y_low: np.ndarray, y_high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import TopologyError
+from ..ragged import ragged_arange
 
 
 @dataclass(frozen=True, eq=False)
@@ -102,8 +103,7 @@ def fan_triangulate(face_vertex_counts: np.ndarray) -> tuple[np.ndarray, np.ndar
     counts = np.asarray(face_vertex_counts, dtype=np.int64)
     offsets = np.cumsum(counts) - counts
     per_face = np.maximum(counts - 2, 0)
-    tri_face = np.repeat(np.arange(len(counts), dtype=np.int64), per_face)
-    k = np.arange(len(tri_face), dtype=np.int64) - np.repeat(np.cumsum(per_face) - per_face, per_face)
+    tri_face, k = ragged_arange(per_face)
     first = offsets[tri_face]
     tri_corner = np.stack([first, first + k + 1, first + k + 2], axis=1)
     return tri_face, tri_corner
