@@ -8,7 +8,7 @@ import pytest
 
 from meshes import icosphere_arrays
 from usd_hairfield.errors import InputError, OutputError
-from usd_hairfield.preview import render_preview
+from usd_hairfield.tools.preview import render_preview
 from pxr import Gf, Usd, UsdGeom, Vt
 
 WIDTH, HEIGHT = 200, 150

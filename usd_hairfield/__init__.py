@@ -29,7 +29,7 @@ from .validation import register_validators  # noqa: E402  (cheap: checks load o
 register_validators()
 
 _LAZY = {"process": ("pipeline", "process"), "ProcessResult": ("pipeline", "ProcessResult"),
-         "validate": ("validation", "validate"), "inspect_file": ("inspect", "inspect_file")}
+         "validate": ("validation", "validate"), "inspect_file": ("tools.inspect_coat", "inspect_file")}
 
 
 def __getattr__(name):

@@ -140,14 +140,14 @@ def _validate(args) -> int:
 
 
 def _inspect(args) -> int:
-    from .inspect import inspect_file
+    from .tools.inspect_coat import inspect_file
 
     print(inspect_file(args.input, as_json=args.json))
     return EXIT_OK
 
 
 def _preview(args) -> int:
-    from .preview import render_preview
+    from .tools.preview import render_preview
 
     width, height = args.size
     path = render_preview(args.input, args.output, color_by=args.color_by, width=width, height=height,

@@ -3,7 +3,7 @@
     python examples/paper/make_pictures.py [--work DIR]
 
 For each model it runs ``usd_hairfield.process`` (the mouse also with ``--method wind`` and with a
-baked direction map), renders the coat and the field guides with ``usd_hairfield.preview``, and
+baked direction map), renders the coat and the field guides with ``usd_hairfield.tools.preview``, and
 flattens the mouse's baked direction map into a picture of its direction pattern. The pictures go to
 ``docs/images/``; the hair layers to ``--work`` (default ``build/pictures``, not committed).
 """
@@ -22,7 +22,7 @@ if __name__ == "__main__" and __package__ is None:  # run as a script from a che
 import OpenImageIO as oiio  # noqa: E402
 
 import usd_hairfield  # noqa: E402
-from usd_hairfield.preview import render_preview  # noqa: E402
+from usd_hairfield.tools.preview import render_preview  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 IMAGES = HERE.parents[1] / "docs" / "images"

@@ -13,11 +13,11 @@ from pathlib import Path
 import numpy as np
 from pxr import Usd, UsdGeom
 
-from .errors import InputError
-from .io.layers import open_stage
-from .mesh.geometry import triangle_areas
-from .mesh.topology import build_trimesh
-from .schema import tokens
+from ..errors import InputError
+from ..io.layers import open_stage
+from ..mesh.geometry import triangle_areas
+from ..mesh.topology import build_trimesh
+from ..schema import tokens
 
 
 def inspect_file(path: str | os.PathLike, *, as_json: bool = False) -> str:
