@@ -1,6 +1,6 @@
 """The memory guard: huge coats are refused at once, with a one-line message."""
 
-import time
+import tracemalloc
 
 import numpy as np
 import pytest
@@ -11,14 +11,20 @@ from usd_hairfield.groom import CoatRequest, bytes_per_hair, estimate_hairs, pla
 from test_groom_density import FlatField
 
 
-def test_character_at_mouse_density_is_refused_in_a_second():
+def test_character_at_mouse_density_is_refused_before_any_hair_is_allocated():
     body = icosphere(6, radius=50.0)                       # 82k triangles, r = 50 cm: ~3e5 mm²·…
     request = CoatRequest(mm_per_unit=10.0)
-    start = time.perf_counter()
-    with pytest.raises(BudgetError) as caught:
-        plan_coat(body, FlatField(), request)
-    assert time.perf_counter() - start < 1.0
+    tracemalloc.start()  # numpy reports its buffers to tracemalloc
+    try:
+        with pytest.raises(BudgetError) as caught:
+            plan_coat(body, FlatField(), request)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
     n = estimate_hairs(body, request)
+    # "At once" means from the mesh alone: not even one byte per hair was allocated before refusing
+    # (the plan alone would need 40 bytes per hair; the mesh's own arrays are about 3 MB).
+    assert peak < n
     assert n == pytest.approx(63.2 * 4 * np.pi * 500.0 ** 2, rel=0.01)
     message = str(caught.value)
     assert "\n" not in message

@@ -45,9 +45,21 @@ def test_guides_are_written_as_guide_purpose_curves(tmp_path):
     mesh = grid_plane(2, 2)
     vectors = np.tile([1.0, 0.0, 0.0], (mesh.n_points, 1))
     normals = np.tile([0.0, 0.0, 1.0], (mesh.n_points, 1))
+    guides = field_guides(mesh, vectors, normals)
     stage = Usd.Stage.CreateNew(str(tmp_path / "g.usda"))
-    curves = define_guides(stage, "/field", field_guides(mesh, vectors, normals))
+    curves = define_guides(stage, "/field", guides)
     assert curves.GetPurposeAttr().Get() == UsdGeom.Tokens.guide
     assert curves.GetTypeAttr().Get() == UsdGeom.Tokens.linear
-    assert len(curves.GetDisplayColorPrimvar().Get()) == mesh.n_points
-    assert curves.GetExtentAttr().Get() is not None
+    assert list(curves.GetCurveVertexCountsAttr().Get()) == list(guides.counts)
+    points = np.asarray(curves.GetPointsAttr().Get(), dtype=np.float64)
+    assert np.allclose(points, guides.points, atol=1e-6)  # float32 on disk
+    color = curves.GetDisplayColorPrimvar()
+    assert color.GetInterpolation() == UsdGeom.Tokens.uniform
+    assert np.allclose(np.asarray(color.Get()), guides.colors, atol=1e-6)
+    # The extent is the points' bounds grown by half the width on every side, as USD computes it:
+    # the renderer culls the guides by it, so a stale or unpadded box would clip the arrows.
+    half = guides.width / 2
+    extent = np.asarray(curves.GetExtentAttr().Get(), dtype=np.float64)
+    assert np.allclose(extent, [points.min(axis=0) - half, points.max(axis=0) + half], atol=1e-6)
+    usd_extent = UsdGeom.BasisCurves.ComputeExtent(curves.GetPointsAttr().Get(), curves.GetWidthsAttr().Get())
+    assert np.allclose(extent, np.asarray(usd_extent, dtype=np.float64), atol=1e-6)

@@ -39,8 +39,14 @@ def test_inspect_reports_types_regions_and_densities(tmp_path, capsys):
     assert regions["top"]["asked_per_mm2"] == 20.0
 
     assert main(["inspect", str(result.groomed_layer)]) == 0
-    text = capsys.readouterr().out
-    assert "/Ball" in text and "zigzag" in text and "top" in text
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[2] == f"/Ball: {mesh['hairs']:,} hairs"
+    rows = {line.split()[0]: line.split() for line in lines[3:]}
+    for name, row in mesh["types"].items():  # the text shows the JSON's numbers, rounded
+        assert rows[name][1:3] == [f"{row['hairs']:,}", f"{100 * row['share']:.1f}%"]
+        assert rows[name][3] == f"{row['length_mm']['mean']:.2f}"
+    assert rows["top"][1:] == [f"{regions['top']['hairs']:,}", f"{regions['top']['area_mm2']:.1f}",
+                               f"{regions['top']['density_per_mm2']:.2f}", "20.0"]
 
 
 def test_inspect_of_a_file_without_groomed_meshes_is_a_clear_error(tmp_path):

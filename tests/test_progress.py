@@ -15,9 +15,14 @@ def test_progress_draws_on_a_terminal_and_clears_its_line():
     with Progress(4, "growing", stream=screen) as bar:
         for _ in range(4):
             bar.advance()
-    text = screen.getvalue()
-    assert "growing [" in text and "100.0%" in text
-    assert text.endswith("\r")  # the line is wiped at the end, leaving the cursor at its start
+    *frames, wipe, after = screen.getvalue().split("\r")[1:]
+    # The first step always draws; later ones within 0.1 s may be skipped, the last one never is.
+    assert frames[0] == "growing [" + "#" * 7 + " " * 23 + "]  25.0%"
+    assert frames[-1] == "growing [" + "#" * 30 + "] 100.0%"
+    shares = [float(frame.rsplit(" ", 1)[-1].rstrip("%")) for frame in frames]
+    assert shares == sorted(shares) and all(len(frame) == len(frames[-1]) for frame in frames)
+    # The line is wiped with spaces covering the longest frame, leaving the cursor at its start.
+    assert set(wipe) == {" "} and len(wipe) >= len(frames[-1]) and after == ""
 
 
 def test_progress_is_silent_when_piped_or_disabled():
