@@ -1,4 +1,4 @@
-"""The preview's rasterisers: z-buffered triangles and one-pixel polylines, from screen space to per-pixel hits.
+"""The preview's rasterisers: z-buffered triangles and one-pixel polylines, screen space → pixel hits.
 
 Both work on every primitive at once, in chunks of about ``_SAMPLE_CHUNK`` candidate pixels or line
 samples so that the memory stays bounded on a full coat.
