@@ -9,8 +9,9 @@ import pytest
 from meshes import grid_plane, single_triangle, torus
 from usd_hairfield.errors import MapError
 from usd_hairfield.io.density_map import read_density_map, read_image, sample_bilinear
-from usd_hairfield.io.maps import (bake_direction_map, direction_map_name, direction_map_pixels,
-                                   tangent_frames)
+from usd_hairfield.io.map_formats import direction_map_name
+from usd_hairfield.io.maps import bake_direction_map, direction_map_pixels
+from usd_hairfield.io.tangent_frames import tangent_frames
 
 TORUS_MAJOR, TORUS_MINOR = 1.0, 0.35
 
