@@ -3,7 +3,7 @@
 Run from the repository root: ``python benchmarks/stages.py FILE [HAIR_LAYER]``. Prints one JSON line
 ``{"import": s, "read": s, "field": s, "plan": s, "grow": s, "write": s, "save": s, "total": s}``.
 
-The stages are timed by wrapping the very functions ``pipeline.process`` calls, so the numbers are
+The stages are timed by wrapping the very functions ``usd_hairfield.process`` calls, so the numbers are
 those of the real pipeline, not of a copy of it.
 """
 
@@ -18,7 +18,8 @@ from pathlib import Path
 START = time.perf_counter()
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from usd_hairfield import pipeline  # noqa: E402
+from usd_hairfield.io import hair_prim, layers  # noqa: E402
+from usd_hairfield.pipeline import jobs, parallel, process, process_file  # noqa: E402
 
 TIMES: dict = defaultdict(float)
 
@@ -35,12 +36,12 @@ def _timed(stage: str, function):
 
 def main(argv: list[str]) -> int:
     imported = time.perf_counter()
-    for module, name, stage in ((pipeline, "_read_job", "read"), (pipeline, "_solve", "field"),
-                                (pipeline, "plan_coat", "plan"), (pipeline, "grow_chunk", "grow"),
-                                (pipeline.curve_io, "define_curves", "write"),
-                                (pipeline.layers, "save_layers", "save")):
+    # Each function is wrapped in the module that calls it.
+    for module, name, stage in ((process_file, "read_job", "read"), (jobs, "solve_field", "field"),
+                                (jobs, "plan_coat", "plan"), (parallel, "grow_chunk", "grow"),
+                                (hair_prim, "define_curves", "write"), (layers, "save_layers", "save")):
         setattr(module, name, _timed(stage, getattr(module, name)))
-    pipeline.process(argv[0], argv[1] if len(argv) > 1 else None)
+    process(argv[0], argv[1] if len(argv) > 1 else None)
     end = time.perf_counter()
     # define_curves authors into the in-memory layer; the points of static coats are part of it.
     result = {"import": imported - START, **{k: TIMES[k] for k in

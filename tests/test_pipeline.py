@@ -148,8 +148,8 @@ def test_hair_xform_carries_the_meshs_animated_transform_and_hair_follows_deform
 
 
 def test_jobs_and_chunks_do_not_change_a_single_byte(tmp_path, monkeypatch):
-    import usd_hairfield.pipeline as pipeline
     from meshes import icosphere_arrays
+    from usd_hairfield.io import hair_prim
 
     points, faces = icosphere_arrays(2)
     stage = new_stage(tmp_path / "two.usda")
@@ -159,7 +159,7 @@ def test_jobs_and_chunks_do_not_change_a_single_byte(tmp_path, monkeypatch):
         authoring.apply_hair_field(prim, count=3500, seed=7)
         authoring.set_vertex_constraints(prim, {0: -1.0, 5: 1.0})
     stage.GetRootLayer().Save()
-    monkeypatch.setattr(pipeline, "CHUNK_HAIRS", 1000)
+    monkeypatch.setattr(hair_prim, "CHUNK_HAIRS", 1000)
     one = usd_hairfield.process(tmp_path / "two.usda", tmp_path / "one" / "two.hair.usdc", jobs=1)
     two = usd_hairfield.process(tmp_path / "two.usda", tmp_path / "two" / "two.hair.usdc", jobs=2)
     assert one.hair_layer.read_bytes() == two.hair_layer.read_bytes()
@@ -171,13 +171,28 @@ def test_jobs_and_chunks_do_not_change_a_single_byte(tmp_path, monkeypatch):
 
 
 def test_one_large_chunk_grown_in_pieces_by_two_workers_is_the_same(tmp_path, monkeypatch):
-    import usd_hairfield.pipeline as pipeline
+    from usd_hairfield.pipeline import parallel
 
     source = sphere_asset(tmp_path / "ball.usda", count=6000)
-    monkeypatch.setattr(pipeline, "MIN_PARALLEL_HAIRS", 1000)
+    monkeypatch.setattr(parallel, "MIN_PARALLEL_HAIRS", 1000)
     one = usd_hairfield.process(source, tmp_path / "one" / "ball.hair.usdc", jobs=1)
     two = usd_hairfield.process(source, tmp_path / "two" / "ball.hair.usdc", jobs=2)
     assert one.hair_layer.read_bytes() == two.hair_layer.read_bytes()
+
+
+def test_many_chunks_grown_by_two_workers_are_the_same(tmp_path, monkeypatch):
+    from usd_hairfield.io import hair_prim
+    from usd_hairfield.pipeline import parallel
+
+    source = sphere_asset(tmp_path / "ball.usda", count=6000)
+    monkeypatch.setattr(parallel, "MIN_PARALLEL_HAIRS", 1000)
+    monkeypatch.setattr(hair_prim, "CHUNK_HAIRS", 1000)
+    one = usd_hairfield.process(source, tmp_path / "one" / "ball.hair.usdc", jobs=1)
+    two = usd_hairfield.process(source, tmp_path / "two" / "ball.hair.usdc", jobs=2)
+    assert one.hair_layer.read_bytes() == two.hair_layer.read_bytes()
+    layer = Sdf.Layer.FindOrOpen(str(two.hair_layer))
+    names = [c.name for c in layer.GetPrimAtPath("/World/Ball_hair").nameChildren]
+    assert len([n for n in names if n.startswith("curves_")]) == 6
 
 
 def uv_grid_asset(path, *, with_st=True):
@@ -260,13 +275,13 @@ def test_mip_mapped_tx_beside_the_map(tmp_path):
 
 
 def test_threaded_growth_gives_the_same_bytes(tmp_path, monkeypatch):
-    import usd_hairfield.pipeline as pipeline
+    from usd_hairfield.pipeline import parallel
 
     source = sphere_asset(tmp_path / "ball.usda", count=3000)
-    monkeypatch.setattr(pipeline, "MIN_THREADED_HAIRS", 100)
-    monkeypatch.setattr(pipeline, "GROW_THREADS", 1)
+    monkeypatch.setattr(parallel, "MIN_THREADED_HAIRS", 100)
+    monkeypatch.setattr(parallel, "GROW_THREADS", 1)
     one = usd_hairfield.process(source, tmp_path / "one" / "ball.hair.usdc")
-    monkeypatch.setattr(pipeline, "GROW_THREADS", 3)
+    monkeypatch.setattr(parallel, "GROW_THREADS", 3)
     three = usd_hairfield.process(source, tmp_path / "three" / "ball.hair.usdc")
     assert one.hair_layer.read_bytes() == three.hair_layer.read_bytes()
 

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import os
 import sys
 
 EXIT_OK, EXIT_INVALID, EXIT_USAGE = 0, 1, 2
@@ -185,18 +184,10 @@ class _Formatter(logging.Formatter):
         return f"usdhair: {level}{record.getMessage()}"
 
 
-def run() -> None:
-    """Console-script entry point.
-
-    Every file is written and closed when ``main`` returns, so the process ends right there: the
-    interpreter's teardown (freeing a large stage and its arrays) would add up to 0.2 s.
-    """
-    code = main()
-    logging.shutdown()
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
+#: Console scripts installed from an earlier ``pyproject.toml`` (entry point ``cli:run``) call this;
+#: the entry point is now ``cli:main``.
+run = main
 
 
 if __name__ == "__main__":
-    run()
+    sys.exit(main())

@@ -1,0 +1,37 @@
+"""How to process a file: the options of :func:`usd_hairfield.pipeline.process`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class ProcessOptions:
+    """How to process a file (the ``usdhair process`` flags).
+
+    Attributes
+    ----------
+    bake_maps : bake direction maps for every mesh with ``primvars:st`` (else only where
+        ``hairfield:bakeDirectionMap`` is on).
+    map_format : ``exr``, ``png`` or ``tif``.
+    make_tx : also write a mip-mapped ``.tx`` of every direction map (OpenImageIO's make_texture).
+    method : ``field`` (the paper's method) or ``wind`` (its control experiment).
+    max_hairs : refuse coats above this many hairs per mesh.
+    rest_frame : time code of the rest pose for deforming meshes.
+    wind_direction : world-space direction of the ``wind`` method (default: down, −upAxis).
+    jobs : worker processes for the fields and the hair (0 = one per core, at most
+        :data:`usd_hairfield.pipeline.parallel.MAX_AUTO_JOBS`); the output is the same for any
+        value. The default is 1: on two cores, shipping grown chunks back from workers costs about
+        what it saves (``benchmarks/RESULTS.md``); more meshes or more cores gain more.
+    progress : show a progress display on a terminal.
+    """
+
+    bake_maps: bool = False
+    map_format: str = "exr"
+    make_tx: bool = False
+    method: str = "field"
+    max_hairs: int | None = None
+    rest_frame: float | None = None
+    wind_direction: tuple | None = None
+    jobs: int = 1
+    progress: bool = False

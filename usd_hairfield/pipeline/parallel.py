@@ -1,0 +1,142 @@
+"""Work side by side: the meshes in worker processes, a coat's chunks in processes or threads.
+
+A hair's curve depends only on its coat's plan and its index, and every result comes back in
+order, so the bytes written never depend on ``--jobs`` or on how a coat is cut into pieces.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+
+import numpy as np
+
+from ..groom.coat import grow_chunk
+
+#: ``--jobs 0`` uses one process per core, at most this many.
+MAX_AUTO_JOBS = 4
+#: Coats below this many hairs grow in the main process: forking would cost more than it saves.
+MIN_PARALLEL_HAIRS = 50_000
+#: Threads that grow one chunk's pieces side by side in the main process, and the fewest hairs
+#: worth splitting that way (``benchmarks/RESULTS.md``).
+GROW_THREADS = min(os.cpu_count() or 1, 2)
+MIN_THREADED_HAIRS = 20_000
+
+
+def worker_count(jobs: int) -> int:
+    """The worker processes ``--jobs`` asks for: ``jobs``, or for 0 one per core up to :data:`MAX_AUTO_JOBS`."""
+    return jobs or min(os.cpu_count() or 1, MAX_AUTO_JOBS)
+
+
+def parallel_map(function, items: list, jobs: int) -> list:
+    """``[function(item) for item in items]``, in up to ``jobs`` forked worker processes.
+
+    Results come back in order, so the output never depends on ``jobs``. Each item is pickled to
+    the worker that takes it next (so uneven items share the workers well); ``function`` must be a
+    module-level function.
+    """
+    if jobs <= 1 or len(items) <= 1:
+        return [function(item) for item in items]
+    import multiprocessing
+
+    with multiprocessing.get_context("fork").Pool(min(jobs, len(items))) as pool:
+        return pool.map(function, items, chunksize=1)
+
+
+def grow_chunks(mesh, tangent_field, plan, ranges: list[tuple[int, int]], jobs: int):
+    """Yield the coat chunk of every ``(start, stop)`` range, in order.
+
+    With ``jobs`` > 1 the chunks grow in forked worker processes (a single large range is cut into
+    ``jobs`` pieces grown side by side and joined). In one process each chunk grows in
+    :data:`GROW_THREADS` threaded pieces: numpy releases the GIL on the large array operations of
+    the shapes, so the cores share the work without copying anything.
+    """
+    hairs = sum(stop - start for start, stop in ranges)
+    if jobs <= 1 or hairs < MIN_PARALLEL_HAIRS:
+        for start, stop in ranges:
+            yield _grow_threaded(mesh, tangent_field, plan, start, stop)
+        return
+
+    def grow(piece: tuple[int, int]):
+        return grow_chunk(mesh, tangent_field, plan, *piece)
+
+    if len(ranges) == 1:
+        yield join_coats(list(forked_imap(grow, cut_range(*ranges[0], jobs), jobs)))
+    else:
+        yield from forked_imap(grow, ranges, jobs)
+
+
+def forked_imap(function, items: list, workers: int):
+    """Yield ``function(item)`` for every item, in order, computed in up to ``workers`` forked processes.
+
+    ``function`` and everything it refers to (a mesh, a field, a coat's plan) reach the workers
+    through the fork itself, shared copy-on-write and never pickled, so it may be a closure; only
+    the results are pickled back. Worker ``w`` computes items ``w, w + workers, …`` in turn and
+    each result waits in its pipe until the parent reads it, so the parent holds one result at a
+    time however many chunks a coat has.
+    """
+    import multiprocessing
+
+    context = multiprocessing.get_context("fork")
+    workers = max(1, min(workers, len(items)))
+    processes, pipes = [], []
+    try:
+        for worker in range(workers):
+            receive, send = context.Pipe(duplex=False)
+            process = context.Process(target=_serve, args=(function, items[worker::workers], send),
+                                      daemon=True)
+            process.start()
+            send.close()  # the worker holds the only sending end: its exit ends the pipe
+            processes.append(process)
+            pipes.append(receive)
+        for index in range(len(items)):
+            try:
+                succeeded, value = pipes[index % workers].recv()
+            except EOFError:
+                raise RuntimeError("a worker process ended without returning its result") from None
+            if not succeeded:
+                raise value
+            yield value
+    finally:
+        for process in processes:
+            if process.is_alive():
+                process.terminate()
+            process.join()
+        for pipe in pipes:
+            pipe.close()
+
+
+def _serve(function, items: list, send) -> None:
+    """A worker's loop: send ``(True, result)`` for every item, or ``(False, exception)`` and stop."""
+    try:
+        for item in items:
+            send.send((True, function(item)))
+    except BaseException as exc:  # the parent raises it
+        send.send((False, exc))
+    finally:
+        send.close()
+
+
+def cut_range(start: int, stop: int, parts: int) -> list[tuple[int, int]]:
+    """``[start, stop)`` cut into ``parts`` consecutive ranges of (nearly) equal length."""
+    cuts = np.linspace(start, stop, parts + 1).astype(np.int64)
+    return [(int(a), int(b)) for a, b in zip(cuts[:-1], cuts[1:])]
+
+
+def _grow_threaded(mesh, tangent_field, plan, start: int, stop: int):
+    if GROW_THREADS <= 1 or stop - start < MIN_THREADED_HAIRS:
+        return grow_chunk(mesh, tangent_field, plan, start, stop)
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(GROW_THREADS) as threads:
+        return join_coats(list(threads.map(lambda piece: grow_chunk(mesh, tangent_field, plan, *piece),
+                                           cut_range(start, stop, GROW_THREADS))))
+
+
+def join_coats(coats: list):
+    """One coat of consecutive chunks of the same plan."""
+    first = coats[0]
+    shared = ("type_names", "type_colors", "region_names")
+    return type(first)(**{f.name: getattr(first, f.name) if f.name in shared else
+                          np.concatenate([getattr(c, f.name) for c in coats])
+                          for f in dataclasses.fields(first)})
