@@ -1,0 +1,90 @@
+"""``process()``: the stages run in order on one file, each mesh's result handed to ``io`` to author."""
+
+from __future__ import annotations
+
+import logging
+import os
+from pathlib import Path
+
+from ..errors import HairFieldError, InputError
+from ..io import layers
+from ..io.hair_prim import DirectionMapRequest, MeshHair, author_hair, chunk_ranges
+from ..progress import Progress
+from .jobs import MeshJob, SolvedMesh, groomable_meshes, read_job, solve_job
+from .options import ProcessOptions
+from .parallel import grow_chunks, parallel_map, worker_count
+from .results import MeshResult, ProcessResult
+
+log = logging.getLogger("usd_hairfield")
+
+
+def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None = None,
+            **options) -> ProcessResult:
+    """Grow hair on every mesh with HairFieldAPI in ``input_path``; write the hair and groomed layers.
+
+    Parameters
+    ----------
+    input_path : the shot or asset (any USD format). Never modified.
+    hair_layer : the hair layer to write (default ``<stem>.hair.usdc`` beside the input).
+    **options : the fields of :class:`ProcessOptions`.
+
+    Raises
+    ------
+    HairFieldError
+        With file, prim and problem; nothing is written then.
+    """
+    opts = ProcessOptions(**options)
+    if opts.method not in ("field", "wind"):
+        raise InputError(f"unknown method {opts.method!r} (use 'field' or 'wind')")
+    if opts.jobs < 0:
+        raise InputError(f"jobs must be 0 (one per core) or more (got {opts.jobs})")
+    jobs = worker_count(opts.jobs)
+    input_path = Path(input_path)
+    hair_path, groomed_path = layers.output_paths(input_path, hair_layer)
+    input_layer = layers.open_input(input_path)
+    layers.check_writable(hair_path)
+    stage, hair = layers.authoring_stage(input_layer)
+    new_files: list[Path] = []
+    try:
+        mesh_jobs = [read_job(prim, opts) for prim in groomable_meshes(stage, input_path)]
+        solved = parallel_map(solve_job, mesh_jobs, jobs)
+        results = []
+        with Progress(sum(mesh.plan.n_hairs for mesh in solved) or 1, "usdhair: grooming",
+                      enabled=opts.progress) as bar:
+            for job, mesh in zip(mesh_jobs, solved):
+                for message in mesh.warnings:
+                    log.warning(message)
+                authored = author_hair(stage, _mesh_hair(job, mesh, opts, jobs, hair_path, bar))
+                new_files.extend(authored.new_files)
+                for message in authored.warnings:
+                    log.warning(message)
+                results.append(MeshResult(job.prim_path, authored.xform_path, int(mesh.plan.n_hairs),
+                                          authored.hairs_per_type, mesh.warnings + authored.warnings,
+                                          authored.direction_map))
+        layers.save_layers(hair, input_path, hair_path, groomed_path)
+    except BaseException as exc:
+        for written in new_files:  # an error leaves no new file behind
+            written.unlink(missing_ok=True)
+        if isinstance(exc, HairFieldError):
+            raise exc.located(file=str(input_path))
+        raise
+    return ProcessResult(input_path, hair_path, groomed_path, tuple(results))
+
+
+def _mesh_hair(job: MeshJob, mesh: SolvedMesh, opts: ProcessOptions, jobs: int, hair_path: Path,
+               bar: Progress) -> MeshHair:
+    """What ``io`` authors for one mesh: its coat grown lazily, chunk by chunk, as it is written."""
+    ranges = chunk_ranges(mesh.plan.n_hairs)
+    coats = grow_chunks(job.source.mesh, mesh.tangent_field, mesh.plan, [(a, b) for _, a, b in ranges],
+                        jobs)
+    bake = opts.bake_maps or job.source.params.bake_direction_map
+    direction_map = DirectionMapRequest(hair_path.parent, opts.map_format, opts.make_tx) if bake else None
+    return MeshHair(job.source, job.constraints, mesh.tangent_field, _advancing(coats, ranges, bar),
+                    direction_map)
+
+
+def _advancing(coats, ranges: list, bar: Progress):
+    """``(curves prim name, coat)`` of every chunk; the progress display advances once one is written."""
+    for coat, (name, start, stop) in zip(coats, ranges):
+        yield name, coat
+        bar.advance(stop - start)
