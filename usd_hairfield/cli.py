@@ -184,10 +184,5 @@ class _Formatter(logging.Formatter):
         return f"usdhair: {level}{record.getMessage()}"
 
 
-#: Console scripts installed from an earlier ``pyproject.toml`` (entry point ``cli:run``) call this;
-#: the entry point is now ``cli:main``.
-run = main
-
-
 if __name__ == "__main__":
     sys.exit(main())
