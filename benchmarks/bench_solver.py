@@ -82,11 +82,12 @@ def _equator_line(mesh, constraints) -> None:
 def _jacobi_cg(mesh, constraints) -> np.ndarray:
     from scipy.sparse.linalg import LinearOperator, cg
 
-    from usd_hairfield.field import solve
+    from usd_hairfield.field import edge_cg, equation1
 
-    A, rhs = solve.equation1(mesh, constraints)
+    A, rhs = equation1.assemble(mesh, constraints)
     diagonal = A.diagonal()
-    x, info = cg(A, rhs, x0=solve.solve_split(mesh, constraints), rtol=solve.EDGE_CG_RTOL,
+    start = solve_one_form(mesh, constraints, method="split")[0]
+    x, info = cg(A, rhs, x0=start, rtol=edge_cg.EDGE_CG_RTOL,
                  maxiter=20_000, M=LinearOperator(A.shape, matvec=lambda r: r / diagonal, dtype=np.float64))
     return x
 

@@ -7,7 +7,7 @@ from scipy.spatial import cKDTree
 from meshes import equator_edges, grid_plane, icosphere, merged, torus, uv_sphere
 from usd_hairfield.errors import ConstraintError
 from usd_hairfield.field import FieldConstraints, dec, solve_field, solve_one_form
-from usd_hairfield.field import solve
+from usd_hairfield.field import edge_cg, equation1, harmonic, solve
 from usd_hairfield.field.interpolate import tangent_fallback
 from usd_hairfield.mesh import geometry
 from usd_hairfield.mesh.topology import build_trimesh
@@ -296,13 +296,13 @@ def test_small_meshes_with_harmonic_forms_or_edges_take_the_dense_cg(edges):
     # A small torus (genus 1): without edge constraints the split would miss its harmonic part, with
     # them the split ignores them; the edge CG with dense scalar solves gives the direct answer.
     mesh = torus(24, 12)
-    assert solve.is_small(mesh) and solve.harmonic_form_count(mesh) == 2
+    assert solve.is_small(mesh) and harmonic.harmonic_form_count(mesh) == 2
     vertex = np.zeros(mesh.n_points)
     vertex[np.argmax(mesh.points[:, 0])], vertex[np.argmin(mesh.points[:, 0])] = -1.0, 1.0
     value, weight = _equator_edges(mesh) if edges else (None, None)
     constraints = constraints_for(mesh, vertex=vertex, edge_value=value, edge_weight=weight)
     reference, _ = solve_one_form(mesh, constraints, method="direct")
-    dense, iterations = solve._edge_cg(mesh, constraints, dense=True)
+    dense, iterations = edge_cg.edge_cg(mesh, constraints, dense=True)
     assert np.linalg.norm(dense - reference) < 1e-5 * np.linalg.norm(reference)
     assert iterations <= 30
     triangle, barycentric, _ = random_points(mesh)
@@ -318,7 +318,7 @@ def test_a_small_mesh_with_many_holes_is_solved_directly():
     i, j = np.divmod(np.arange(len(quads)), 11)
     keep = ~((i % 2 == 1) & (j % 2 == 1))
     mesh = build_trimesh(plane.points, np.full(int(keep.sum()), 4), quads[keep].ravel())
-    assert solve.harmonic_form_count(mesh) == 25 > solve.MAX_HARMONIC_FORMS
+    assert harmonic.harmonic_form_count(mesh) == 25 > edge_cg.MAX_HARMONIC_FORMS
     vertex = np.zeros(mesh.n_points)
     vertex[0], vertex[-1] = -1.0, 1.0
     constraints = constraints_for(mesh, vertex=vertex)
@@ -335,8 +335,8 @@ def test_edge_cg_iterations_do_not_grow_with_the_resolution():
         on, eastwards = equator_edges(mesh.points, mesh.edges, up=2)
         constraints = constraints_for(mesh, vertex=poles(mesh), edge_weight=10.0 * on,
                                       edge_value=on * np.where(eastwards, 1.0, -1.0))
-        one_form, iterations = solve._edge_cg(mesh, constraints)
-        reference = solve.solve_direct(mesh, constraints)
+        one_form, iterations = edge_cg.edge_cg(mesh, constraints)
+        reference = equation1.solve_direct(mesh, constraints)
         assert np.linalg.norm(one_form - reference) < 1e-5 * np.linalg.norm(reference)
         counts.append(iterations)
     assert max(counts) <= 20, counts
@@ -351,7 +351,7 @@ def test_wrong_constraint_sizes_are_a_clear_error():
 
 
 def test_harmonic_forms_are_told_apart_by_the_euler_characteristic():
-    assert solve.harmonic_form_count(icosphere(2)) == 0        # sphere, χ = 2
-    assert solve.harmonic_form_count(grid_plane(4, 4)) == 0    # disc, χ = 1
-    assert solve.harmonic_form_count(torus(12, 6)) == 2        # torus, χ = 0
-    assert solve.harmonic_form_count(merged(icosphere(1), torus(12, 6))) == 2
+    assert harmonic.harmonic_form_count(icosphere(2)) == 0        # sphere, χ = 2
+    assert harmonic.harmonic_form_count(grid_plane(4, 4)) == 0    # disc, χ = 1
+    assert harmonic.harmonic_form_count(torus(12, 6)) == 2        # torus, χ = 0
+    assert harmonic.harmonic_form_count(merged(icosphere(1), torus(12, 6))) == 2

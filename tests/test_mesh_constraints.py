@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from usd_hairfield.errors import TopologyError
-from usd_hairfield.mesh.constraints import edge_constraints, triangle_constraints
+from usd_hairfield.field.constraints import edge_constraints, triangle_constraints
 from usd_hairfield.mesh.topology import build_trimesh
 
 # Two quads side by side: 0-1-4-3 and 1-2-5-4 (counter-clockwise seen from +z).

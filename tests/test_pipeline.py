@@ -1,9 +1,6 @@
 """End to end: a USD file on disk → usdhair process → the layers of SPEC §5, read back with pxr."""
 
 import hashlib
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -271,13 +268,21 @@ def test_threaded_growth_gives_the_same_bytes(tmp_path, monkeypatch):
     assert one.hair_layer.read_bytes() == three.hair_layer.read_bytes()
 
 
-def test_a_small_coat_never_loads_scipy(tmp_path):
-    # scipy's import is 0.2 s, most of a small coat's start-up: small spheres and discs are solved
-    # densely and the roots' neighbour search is numpy's, so a mouse-sized job must not load it.
-    source = sphere_asset(tmp_path / "ball.usda", level=3, count=20_000)
-    code = ("import sys, usd_hairfield; usd_hairfield.process(sys.argv[1]); "
-            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'scipy'))")
-    root = Path(__file__).resolve().parents[1]
-    out = subprocess.run([sys.executable, "-c", code, str(source)], capture_output=True, text=True,
-                         env={**os.environ, "PYTHONPATH": str(root)}, check=True, timeout=120)
-    assert out.stdout.strip().splitlines()[-1] == "[]"
+def test_a_small_coat_is_solved_by_the_small_mesh_backend_as_the_sparse_solver_would(tmp_path, monkeypatch):
+    # A mouse-sized sphere takes the dense split (numpy only: no scipy start-up); the hairs it gives
+    # point where those of the sparse solver (here the direct LU) point, to rounding.
+    from usd_hairfield.field import solve
+
+    source = sphere_asset(tmp_path / "ball.usda", level=3, count=2000)
+    chosen = []
+    choose = solve.choose_method
+    monkeypatch.setattr(solve, "choose_method", lambda mesh, constraints: chosen.append(
+        choose(mesh, constraints)) or chosen[-1])
+    small = usd_hairfield.process(source, tmp_path / "small" / "ball.hair.usdc")
+    monkeypatch.setattr(solve, "DENSE_MAX_UNKNOWNS", 0)
+    large = usd_hairfield.process(source, tmp_path / "large" / "ball.hair.usdc")
+    assert chosen == ["dense", "direct"]
+    dense, sparse = (read_curves(result.hair_layer, "/World/Ball_hair/curves") for result in (small, large))
+    assert np.array_equal(dense["hairfield:rootTriangle"], sparse["hairfield:rootTriangle"])
+    assert np.abs(dense["hairfield:rootDirection"] - sparse["hairfield:rootDirection"]).max() < 1e-5
+    assert np.abs(dense["points"] - sparse["points"]).max() < 1e-5

@@ -18,14 +18,14 @@ from pxr import Gf, Sdf, Usd, UsdGeom
 
 from .errors import HairFieldError, InputError
 from .field.constraints import FieldConstraints
-from .field.interpolate import TangentField, solve_field
+from .field import TangentField, solve_field
 from .groom.coat import grow_chunk, plan_coat
 from .groom.request import CoatRequest, coat_request
 from .io import curves as curve_io
 from .io import layers
 from .io.density_map import painted_density_scale
 from .io.guides import define_guides, field_guides
-from .mesh.constraints import field_constraints
+from .field.constraints import field_constraints
 from .mesh.frames import follow_skin, skin_frames
 from .mesh.geometry import normalize_rows, vertex_normals
 from .mesh.read import MeshInput, find_groomed_meshes, read_mesh_input, read_points

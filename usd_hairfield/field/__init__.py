@@ -5,7 +5,7 @@ the groom stage and the map baker sample with ``directions(mesh, triangle, baryc
 """
 
 from .constraints import FieldConstraints
-from .interpolate import TangentField, interpolate_field, solve_field
-from .solve import solve_one_form
+from .interpolate import TangentField, interpolate_field
+from .solve import solve_field, solve_one_form
 
 __all__ = ["FieldConstraints", "TangentField", "interpolate_field", "solve_field", "solve_one_form"]

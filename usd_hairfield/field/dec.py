@@ -1,8 +1,10 @@
 """Discrete exterior calculus operators on a :class:`~usd_hairfield.mesh.topology.TriMesh`.
 
 Exterior derivatives are ``scipy.sparse`` CSR matrices (scipy is imported by the functions that
-build them, so that the stars alone do not load it); the diagonal Hodge stars are returned as
-1-D float64 arrays (their diagonals), which is how the solver uses them (``star1[:, None] * A``).
+build them, so that the stars alone do not load it), or :class:`Incidence` operators that multiply
+vectors with numpy alone (Equation 1's right-hand side at every size; the small-mesh solves, which
+load no scipy); the diagonal Hodge stars are returned as 1-D float64 arrays (their diagonals),
+which is how the solver uses them (``star1[:, None] * A``).
 
 References: M. Desbrun, E. Kanso, Y. Tong, "Discrete differential forms for computational modeling"
 (SIGGRAPH 2006 course); M. Fisher, P. Schröder, M. Desbrun, H. Hoppe, "Design of tangent vector
@@ -14,6 +16,7 @@ entry is 0 and their cotangent terms are 0, so no operator is ever inf or NaN.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -36,12 +39,7 @@ def d0(mesh: TriMesh) -> sparse.csr_matrix:
     -------
     (e, n) CSR matrix, +1 at each edge's head and −1 at its tail (``mesh.edges`` is ``(tail, head)``).
     """
-    from scipy import sparse
-
-    e = mesh.n_edges
-    rows = np.repeat(np.arange(e), 2)
-    values = np.tile([-1.0, 1.0], e)
-    return sparse.csr_matrix((values, (rows, mesh.edges.ravel())), shape=(e, mesh.n_points))
+    return d0_incidence(mesh).sparse()
 
 
 def d1(mesh: TriMesh) -> sparse.csr_matrix:
@@ -52,12 +50,48 @@ def d1(mesh: TriMesh) -> sparse.csr_matrix:
     (m, e) CSR matrix: ``tri_edge_sign[t, k]`` at ``(t, tri_edges[t, k])``, so that ``d1 @ c`` is the
     circulation of ``c`` counter-clockwise about each triangle's right-handed normal.
     """
-    from scipy import sparse
+    return d1_incidence(mesh).sparse()
 
-    m = len(mesh.triangles)
-    rows = np.repeat(np.arange(m), 3)
-    return sparse.csr_matrix((mesh.tri_edge_sign.ravel().astype(np.float64), (rows, mesh.tri_edges.ravel())),
-                             shape=(m, mesh.n_edges))
+
+@dataclass(frozen=True)
+class Incidence:
+    """A signed incidence matrix (``shape``, entries ``signs`` at ``(rows, cols)``) applied with numpy."""
+
+    rows: np.ndarray
+    cols: np.ndarray
+    signs: np.ndarray
+    shape: tuple[int, int]
+    transposed: bool = False
+
+    @property
+    def T(self) -> "Incidence":
+        return Incidence(self.rows, self.cols, self.signs, self.shape, not self.transposed)
+
+    def __matmul__(self, x: np.ndarray) -> np.ndarray:
+        into, out_of, size = ((self.cols, self.rows, self.shape[1]) if self.transposed
+                              else (self.rows, self.cols, self.shape[0]))
+        return np.bincount(into, weights=self.signs * x[out_of], minlength=size)
+
+    def sparse(self) -> sparse.csr_matrix:
+        """The same matrix (not transposed) as a ``scipy.sparse`` CSR matrix."""
+        from scipy import sparse
+
+        return sparse.csr_matrix((self.signs, (self.rows, self.cols)), shape=self.shape)
+
+
+def d0_incidence(mesh: TriMesh) -> Incidence:
+    """:func:`d0` as an :class:`Incidence`."""
+    e = mesh.n_edges
+    return Incidence(np.repeat(np.arange(e), 2), mesh.edges.ravel(), np.tile([-1.0, 1.0], e),
+                     (e, mesh.n_points))
+
+
+def d1_incidence(mesh: TriMesh, valid: np.ndarray | None = None) -> Incidence:
+    """:func:`d1` as an :class:`Incidence`, restricted to the ``valid`` triangles' rows when given."""
+    valid = np.ones(len(mesh.triangles), dtype=bool) if valid is None else valid
+    rows = np.repeat(np.arange(int(valid.sum())), 3)
+    return Incidence(rows, mesh.tri_edges[valid].ravel(), mesh.tri_edge_sign[valid].ravel().astype(np.float64),
+                     (int(valid.sum()), mesh.n_edges))
 
 
 def corner_cotangents(mesh: TriMesh, valid: np.ndarray | None = None) -> np.ndarray:

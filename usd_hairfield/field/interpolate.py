@@ -21,8 +21,6 @@ import numpy as np
 from ..errors import InputError
 from ..mesh import geometry
 from ..mesh.topology import TriMesh
-from .constraints import FieldConstraints
-from .solve import solve_one_form
 
 #: A blended vector shorter than this fraction of its corners' longest vector counts as vanished.
 VANISHING_FRACTION = 1e-6
@@ -189,18 +187,3 @@ def interpolate_field(mesh: TriMesh, one_form: np.ndarray, unconstrained: tuple[
     return TangentField(one_form=one_form, vertex_vectors=vectors, vertex_normals=normals,
                         unconstrained_components=tuple(unconstrained), fallback=fallback)
 
-
-def solve_field(mesh: TriMesh, constraints: FieldConstraints, *, fallback=(0.0, -1.0, 0.0),
-                method: str = "auto") -> TangentField:
-    """Solve Equation 1 on ``mesh`` and prepare the field for sampling.
-
-    Parameters
-    ----------
-    mesh : the triangle mesh, scene units.
-    constraints : the field constraints (see :mod:`usd_hairfield.field.solve` for their units).
-    fallback : (3,) direction used on unconstrained components and where the field vanishes,
-        mesh space (the pipeline passes −upAxis).
-    method : the solver, see :func:`~usd_hairfield.field.solve.solve_one_form`.
-    """
-    one_form, unconstrained = solve_one_form(mesh, constraints, method=method)
-    return interpolate_field(mesh, one_form, unconstrained, fallback)

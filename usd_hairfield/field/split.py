@@ -1,14 +1,16 @@
-"""The split of Equation 1 into two scalar problems, and its dense solver for small meshes.
+"""The split of Equation 1 into two scalar problems, and those problems on a mesh.
 
 Without edge constraints the 1-form is ``c = c₁ + d0 α`` with ``c₁ = D d1ᵀ γ``, ``K γ = r`` and
 ``L α = vertex − d0ᵀ ⋆1 c₁`` (``L = d0ᵀ ⋆1 d0``, ``K = d1 D d1ᵀ``, D the positive clamp of ⋆1⁻¹; see
-:mod:`usd_hairfield.field.solve`). :func:`split_one_form` does that with any pair of scalar solvers:
-the multigrid CG of ``solve.py`` for large meshes, or the dense LU of :func:`dense_problems` for
-small ones — which needs neither scipy nor its 0.2 s of import, most of a small coat's start-up.
+:mod:`usd_hairfield.field.solve`). :func:`split_one_form` does that with either backend of
+:func:`scalar_problems`: sparse matrices with the multigrid CG of ``multigrid.py``, or the dense LU
+of ``dense.py`` for small meshes, which loads no scipy.
 """
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,11 +19,15 @@ from ..mesh import geometry
 from ..mesh.topology import TriMesh, connected_components
 from . import dec
 from .constraints import FieldConstraints
+from .multigrid import grounded_solver
 
 #: The positive clamp of ⋆1 in the split's particular solution, relative to the mean |⋆1|.
 STAR1_FLOOR = 0.05
 #: Relative residual of the scalar solves.
 CG_RTOL = 1e-9
+#: Threads of the sparse problems' set-up and of the edge CG's preconditioner (vertex and triangle
+#: problems side by side).
+SOLVE_THREADS = min(2, os.cpu_count() or 1)
 
 
 @dataclass(frozen=True, eq=False)
@@ -30,7 +36,7 @@ class ScalarProblems:
 
     The vertex problem is the cotangent Laplacian ``L = d0ᵀ ⋆1 d0``; the triangle problem is
     ``K = d1 D d1ᵀ`` on the valid triangles. ``d0`` and ``d1`` are anything that multiplies a vector
-    (``@``) and has a transpose (``.T``): scipy matrices or :class:`Incidence`.
+    (``@``) and has a transpose (``.T``): scipy matrices or :class:`~usd_hairfield.field.dec.Incidence`.
     """
 
     d0: object
@@ -45,41 +51,6 @@ class ScalarProblems:
     triangle_groups: np.ndarray          # (m_valid,) connected group of every valid triangle in K's graph
     open_group: np.ndarray               # (groups,) bool, the group has a boundary (K is definite there)
     solve_triangle: object               # solve(rhs, rtol) for K, None when no triangle problem is built
-
-
-@dataclass(frozen=True)
-class Incidence:
-    """A signed incidence matrix (``shape``, entries ``signs`` at ``(rows, cols)``) applied with numpy."""
-
-    rows: np.ndarray
-    cols: np.ndarray
-    signs: np.ndarray
-    shape: tuple[int, int]
-    transposed: bool = False
-
-    @property
-    def T(self) -> "Incidence":
-        return Incidence(self.rows, self.cols, self.signs, self.shape, not self.transposed)
-
-    def __matmul__(self, x: np.ndarray) -> np.ndarray:
-        into, out_of, size = ((self.cols, self.rows, self.shape[1]) if self.transposed
-                              else (self.rows, self.cols, self.shape[0]))
-        return np.bincount(into, weights=self.signs * x[out_of], minlength=size)
-
-
-def d0_incidence(mesh: TriMesh) -> Incidence:
-    """``dec.d0`` as an :class:`Incidence`."""
-    e = mesh.n_edges
-    return Incidence(np.repeat(np.arange(e), 2), mesh.edges.ravel(), np.tile([-1.0, 1.0], e),
-                     (e, mesh.n_points))
-
-
-def d1_incidence(mesh: TriMesh, valid: np.ndarray | None = None) -> Incidence:
-    """``dec.d1`` as an :class:`Incidence`, restricted to the ``valid`` triangles' rows when given."""
-    valid = np.ones(len(mesh.triangles), dtype=bool) if valid is None else valid
-    rows = np.repeat(np.arange(int(valid.sum())), 3)
-    return Incidence(rows, mesh.tri_edges[valid].ravel(), mesh.tri_edge_sign[valid].ravel().astype(np.float64),
-                     (int(valid.sum()), mesh.n_edges))
 
 
 def clamped_inverse_star1(star1: np.ndarray) -> np.ndarray:
@@ -101,7 +72,7 @@ def triangle_groups(mesh: TriMesh, valid: np.ndarray) -> tuple[np.ndarray, np.nd
     a boundary.
     """
     edge = mesh.tri_edges[valid].ravel()
-    first, second = _shared_edges(edge)
+    first, second = shared_edges(edge)
     count, groups = connected_components(int(valid.sum()), first // 3, second // 3)
     uses = np.bincount(edge, minlength=mesh.n_edges)
     open_group = np.zeros(count, dtype=bool)
@@ -109,7 +80,7 @@ def triangle_groups(mesh: TriMesh, valid: np.ndarray) -> tuple[np.ndarray, np.nd
     return groups, open_group
 
 
-def _shared_edges(edge: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def shared_edges(edge: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """For the edges two triangle sides share, the two sides: positions in ``edge`` (the edge of each
     side, 3 per triangle), which holds an edge at most twice (``build_trimesh`` refuses more)."""
     order = np.argsort(edge, kind="stable")
@@ -150,53 +121,44 @@ def needs_triangle_problem(mesh: TriMesh, constraints: FieldConstraints) -> bool
     return bool(np.any(np.asarray(constraints.triangle)[geometry.valid_triangles(mesh)] != 0))
 
 
-def dense_problems(mesh: TriMesh, with_triangles: bool) -> ScalarProblems:
-    """The scalar problems as dense matrices, solved by LU (for a few thousand unknowns at most)."""
+def scalar_problems(mesh: TriMesh, with_triangles: bool, dense: bool) -> ScalarProblems:
+    """The split's scalar problems (the triangle problem only ``with_triangles``): ``dense`` the
+    small-mesh backend (:mod:`usd_hairfield.field.dense`, numpy only), else :func:`sparse_problems`.
+    Which one a mesh takes is decided in :mod:`usd_hairfield.field.solve`."""
+    if dense:
+        from .dense import dense_problems   # the only import of the small-mesh backend
+
+        return dense_problems(mesh, with_triangles)
+    return sparse_problems(mesh, with_triangles)
+
+
+def sparse_problems(mesh: TriMesh, with_triangles: bool) -> ScalarProblems:
+    """The split's scalar problems as sparse matrices with multigrid CG solvers."""
+    from scipy import sparse
+
     areas = geometry.triangle_areas(mesh)
     valid = geometry.valid_triangles(mesh, areas)
     star0, star1 = dec.star0(mesh, areas), dec.star1(mesh, valid)
-    n = mesh.n_points
-    tail, head = mesh.edges[:, 0], mesh.edges[:, 1]
-    L = np.zeros((n, n))
-    for i, j, sign in ((tail, tail, 1.0), (head, head, 1.0), (tail, head, -1.0), (head, tail, -1.0)):
-        np.add.at(L.ravel(), i * n + j, sign * star1)
-    groups = vertex_groups(mesh, star1)
+    D0 = dec.d0(mesh)
+    spacing = float(np.linalg.norm(D0 @ mesh.points, axis=1).mean())      # mean edge length
+    D1 = dec.d1(mesh)[np.flatnonzero(valid)]
     D = clamped_inverse_star1(star1)
-    triangle_groups_, open_group, solve_triangle = np.zeros(0, np.int64), np.zeros(0, bool), None
-    d1 = d1_incidence(mesh, valid)
-    if with_triangles:
-        m = int(valid.sum())
-        edge, triangle, sign = d1.cols, d1.rows, d1.signs
-        K = np.zeros((m, m))
-        np.add.at(K.ravel(), triangle * m + triangle, D[edge])
-        first, second = _shared_edges(edge)
-        weight = sign[first] * sign[second] * D[edge[first]]
-        np.add.at(K.ravel(), triangle[first] * m + triangle[second], weight)
-        np.add.at(K.ravel(), triangle[second] * m + triangle[first], weight)
-        triangle_groups_, open_group = triangle_groups(mesh, valid)
-        ground = np.unique(triangle_groups_, return_index=True)[1][~open_group]
-        solve_triangle = _grounded_lu(K, ground)
-    solve_vertex = _grounded_lu(L, np.unique(groups, return_index=True)[1])
-    return ScalarProblems(d0_incidence(mesh), star0, star1, groups, solve_vertex, d1, valid, areas[valid], D,
-                          triangle_groups_, open_group, solve_triangle)
 
+    def triangle_problem():
+        K = (D1 @ sparse.diags(D) @ D1.T).tocsr()
+        groups, open_group = triangle_groups(mesh, valid)
+        first = np.unique(groups, return_index=True)[1]
+        centroids = sum(geometry.triangle_corners(mesh))[valid] / 3.0
+        # Neighbouring centroids lie about 1/√3 of an edge apart.
+        return groups, open_group, grounded_solver(K, first[~open_group], centroids, 0.6 * spacing)
 
-def _grounded_lu(A: np.ndarray, ground: np.ndarray) -> "_DenseSolver":
-    """A solver for a dense PSD ``A`` whose kernel is the constants on groups: one unknown of each
-    group (``ground``) gets the mean |diagonal| added (in place), as the sparse solver does."""
-    A[ground, ground] += max(np.abs(np.diag(A)).mean(), np.finfo(np.float64).tiny)
-    return _DenseSolver(A)
-
-
-class _DenseSolver:
-    """``solver(rhs, rtol)``: an LU solve the first time; from the second on (the edge CG's
-    preconditioner solves four times per iteration) the kept inverse, so a solve is one product."""
-
-    def __init__(self, A: np.ndarray):
-        self._A, self._inverse, self._solves = A, None, 0
-
-    def __call__(self, rhs: np.ndarray, rtol: float) -> np.ndarray:
-        self._solves += 1
-        if self._inverse is None and self._solves > 1:
-            self._inverse = np.linalg.inv(self._A)
-        return np.linalg.solve(self._A, rhs) if self._inverse is None else self._inverse @ rhs
+    with ThreadPoolExecutor(SOLVE_THREADS) as threads:
+        # The two hierarchies are built side by side (the sparse products release the GIL).
+        triangles = threads.submit(triangle_problem) if with_triangles else None
+        points_group = vertex_groups(mesh, star1)
+        solve_vertex = grounded_solver(dec.cotangent_laplacian(mesh, star1),
+                                       np.unique(points_group, return_index=True)[1], mesh.points, spacing)
+        triangles_group, open_group, solve_triangle = (
+            triangles.result() if triangles else (np.zeros(0, np.int64), np.zeros(0, bool), None))
+    return ScalarProblems(D0, star0, star1, points_group, solve_vertex, D1, valid, areas[valid], D,
+                          triangles_group, open_group, solve_triangle)

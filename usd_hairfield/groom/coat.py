@@ -24,8 +24,9 @@ from .sampling import allocate
 from .shapes import TypeTable, grow_shapes
 
 
-class TangentField(Protocol):
-    """What the groom stage needs from the field stage."""
+class FieldSampler(Protocol):
+    """What the groom stage needs of a field: directions and normals at points of the mesh
+    (:class:`usd_hairfield.field.TangentField` is one)."""
 
     def directions(self, mesh: TriMesh, triangle: np.ndarray, barycentric: np.ndarray,
                    normals: np.ndarray | None = None) -> np.ndarray:
@@ -109,7 +110,7 @@ class Coat:
         return len(self.curve_vertex_counts)
 
 
-def plan_coat(mesh: TriMesh, field: TangentField | None, request: CoatRequest) -> CoatPlan:
+def plan_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -> CoatPlan:
     """Place every root and choose every hair's type (the budget is checked before any sampling).
 
     Raises
@@ -168,7 +169,7 @@ def allocate_types(types: tuple[HairType, ...], region_id: np.ndarray, region_na
     return type_id
 
 
-def grow_chunk(mesh: TriMesh, field: TangentField | None, plan: CoatPlan, start: int, stop: int) -> Coat:
+def grow_chunk(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, start: int, stop: int) -> Coat:
     """The curves of hairs ``[start, stop)`` of the plan."""
     start, stop = max(0, int(start)), min(plan.n_hairs, int(stop))
     stop = max(start, stop)
@@ -197,7 +198,7 @@ def grow_chunk(mesh: TriMesh, field: TangentField | None, plan: CoatPlan, start:
                 region_names=plan.region_names)
 
 
-def grow_coat(mesh: TriMesh, field: TangentField | None, request: CoatRequest) -> Coat:
+def grow_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -> Coat:
     """Plan and grow a whole coat in one chunk."""
     plan = plan_coat(mesh, field, request)
     return grow_chunk(mesh, field, plan, 0, plan.n_hairs)

@@ -25,7 +25,7 @@ import numpy as np
 from pxr import Gf, Sdf, Tf, Usd, UsdGeom, Vt
 
 from ..errors import ConstraintError, InputError
-from ..mesh.constraints import edge_constraints
+from ..field.constraints import edge_constraints
 from ..mesh.read import read_mesh_input, read_points
 from ..mesh.topology import TriMesh, build_trimesh, half_edges, lookup_keys
 from . import tokens

@@ -1,0 +1,97 @@
+"""Equation 1 with edge constraints: flexible CG preconditioned by M's inverse in the split's terms.
+
+Started from the split's solution of the vertex and triangle constraints; its iteration count does
+not grow with the resolution (see :func:`edge_cg`). When it is used: :mod:`usd_hairfield.field.solve`.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from ..mesh.topology import TriMesh
+from . import equation1, split
+from .constraints import FieldConstraints
+from .harmonic import harmonic_basis, harmonic_form_count
+from .multigrid import MAX_CG_ITERATIONS, warn_unconverged
+from .split import SOLVE_THREADS, remove_group_means
+
+#: Relative residual of the scalar solves inside the preconditioner: looser costs more outer
+#: iterations than it saves in inner ones (1e-1 takes 19 where 1e-2 takes 11, for as many multigrid
+#: cycles in all).
+INNER_RTOL = 1e-2
+#: Relative residual of the CG itself: against the direct solve the directions then differ by
+#: 0.001° (median) and 0.07° (max) on a 123k-edge sphere, invisible in a coat.
+EDGE_CG_RTOL = 1e-7
+#: ... and of the split that starts it: only a start, so looser than the split's own (the CG's
+#: iteration count is the same).
+EDGE_CG_START_RTOL = 1e-6
+#: The preconditioner solves the harmonic forms exactly up to this many of them (finding each costs
+#: two scalar solves); beyond it they are left to the iteration.
+MAX_HARMONIC_FORMS = 16
+
+
+def edge_cg(mesh: TriMesh, constraints: FieldConstraints, dense: bool = False) -> tuple[np.ndarray, int]:
+    """Equation 1 with edge constraints: ``(one_form, iterations)``.
+
+    The preconditioner is M's own inverse in the split's terms, plus Jacobi for the rest (the edges'
+    penalty, harmonic forms). On a sphere or disc every 1-form is ``d0 α + D d1ᵀ β`` and the two parts
+    are M-orthogonal (``d1 d0 = 0``), with ``d0ᵀ M d0 = L ⋆0⁻¹ L`` and ``(D d1ᵀ)ᵀ M (D d1ᵀ) = K ⋆2 K``
+    when D = ⋆1⁻¹; so ``M⁻¹ = d0 L⁻¹ ⋆0 L⁻¹ d0ᵀ + D d1ᵀ K⁻¹ ⋆2⁻¹ K⁻¹ d1 D``. Each L⁻¹ and K⁻¹ is a
+    loose multigrid CG (``INNER_RTOL``) — or, with ``dense``, a dense solve (the small-mesh backend;
+    d0 and d1 are then applied with numpy) — so the preconditioner may vary a little from one
+    application to the next and the outer CG is the flexible (Polak–Ribière) one. Its iteration count does not grow with the resolution (9–11 from 30k to
+    491k edges, against 356–1193 for Jacobi CG).
+    """
+    A, diagonal, rhs = equation1.operator(mesh, constraints, dense)
+    problems = split.scalar_problems(mesh, with_triangles=True, dense=dense)
+    x = split.split_one_form(mesh, constraints, problems, EDGE_CG_START_RTOL)
+    D, D0, D1 = problems.inverse_star1, problems.d0, problems.d1
+    count = harmonic_form_count(mesh)
+    # M vanishes on the harmonic forms, where only the edges' (weak) pull and the regularisation hold
+    # the solution: without them in the preconditioner CG stops on the residual far from the answer.
+    harmonic = harmonic_basis(problems, count) if 0 < count <= MAX_HARMONIC_FORMS else np.zeros((len(x), 0))
+    harmonic_matrix = harmonic.T @ np.column_stack([A(h) for h in harmonic.T] or [np.zeros((len(x), 0))])
+
+    def gradient_part(r: np.ndarray) -> np.ndarray:
+        alpha = remove_group_means(problems.solve_vertex(D0.T @ r, INNER_RTOL), problems.vertex_groups,
+                                   problems.star0)
+        return D0 @ problems.solve_vertex(problems.star0 * alpha, INNER_RTOL)
+
+    def curl_part(r: np.ndarray) -> np.ndarray:
+        beta = remove_group_means(problems.solve_triangle(D1 @ (D * r), INNER_RTOL),
+                                  problems.triangle_groups, problems.areas, keep=problems.open_group)
+        return D * (D1.T @ problems.solve_triangle(problems.areas * beta, INNER_RTOL))
+
+    with ThreadPoolExecutor(SOLVE_THREADS) as threads:
+        def precondition(r: np.ndarray) -> np.ndarray:
+            # The two parts are independent scalar solves; scipy's sparse products release the GIL.
+            curl = threads.submit(curl_part, r)
+            out = r / diagonal + gradient_part(r)
+            if harmonic.shape[1]:
+                out += harmonic @ np.linalg.solve(harmonic_matrix, harmonic.T @ r)
+            return out + curl.result()
+
+        return _flexible_cg(A, rhs, x, precondition)
+
+
+def _flexible_cg(A, rhs: np.ndarray, x: np.ndarray, precondition) -> tuple[np.ndarray, int]:
+    """Flexible (Polak–Ribière) preconditioned CG of ``A(x) = rhs`` from ``x`` to ``EDGE_CG_RTOL``:
+    ``(x, iterations)``."""
+    goal = EDGE_CG_RTOL * np.linalg.norm(rhs)
+    r = rhs - A(x)
+    z = precondition(r)
+    p, rz = z.copy(), r @ z
+    for iteration in range(1, MAX_CG_ITERATIONS + 1):
+        Ap = A(p)
+        step = rz / (p @ Ap)
+        x += step * p
+        r_next = r - step * Ap
+        if np.linalg.norm(r_next) <= goal:
+            return x, iteration
+        z_next = precondition(r_next)
+        p = z_next + (r_next @ (z_next - z)) / rz * p
+        r, z, rz = r_next, z_next, r_next @ z_next
+    warn_unconverged(MAX_CG_ITERATIONS)
+    return x, MAX_CG_ITERATIONS

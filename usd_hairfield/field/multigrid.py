@@ -1,0 +1,117 @@
+"""Smoothed-aggregation multigrid and the grounded CG it preconditions (the large meshes' solver).
+
+The split's scalar problems (``field/split.py``) and, through them, the edge CG are solved with it
+when a mesh is too large for dense solves (:mod:`usd_hairfield.field.solve` tells which).
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from scipy import sparse
+
+#: Multigrid levels stop coarsening at this many unknowns (solved densely).
+COARSE_SIZE = 1500
+#: Jacobi sweeps before and after each coarse correction.
+SMOOTHING_SWEEPS = 2
+MAX_CG_ITERATIONS = 2000
+
+
+def grounded_solver(A: sparse.csr_matrix, ground: np.ndarray, points: np.ndarray, spacing: float):
+    """A solver for a PSD system whose kernel is the constants on some groups of unknowns.
+
+    ``ground`` holds one unknown of each such group (a rhs must sum to 0 over the group). Adding to
+    their diagonal makes the matrix definite without changing the solution up to a constant per group:
+    the group's rows sum to zero, so the grounded unknown ends up 0. ``points`` (k, 3) and ``spacing``
+    (scene units) place the unknowns for the multigrid preconditioner.
+
+    Returns ``solve(rhs, rtol) -> x``: CG preconditioned by a multigrid V-cycle.
+    """
+    from scipy import sparse
+    from scipy.sparse.linalg import LinearOperator, cg
+
+    scale = max(np.abs(A.diagonal()).mean(), np.finfo(np.float64).tiny)
+    shift = np.zeros(A.shape[0])
+    shift[ground] = scale
+    A = (A + sparse.diags(shift)).tocsr()
+    precondition = LinearOperator(A.shape, matvec=_multigrid(A, points, spacing), dtype=np.float64)
+
+    def solve(rhs: np.ndarray, rtol: float) -> np.ndarray:
+        x, info = cg(A, rhs, rtol=rtol, maxiter=MAX_CG_ITERATIONS, M=precondition)
+        warn_unconverged(info)
+        return x
+
+    return solve
+
+
+def _multigrid(A: sparse.csr_matrix, points: np.ndarray, spacing: float):
+    """A symmetric smoothed-aggregation V-cycle for ``A`` (a function rhs → approximate solution).
+
+    Aggregates are the unknowns falling in one cube of a grid three spacings wide (coarser levels
+    triple it), so the hierarchy is built with a handful of vectorised sparse products (a sparse LU
+    of a large cotangent Laplacian fills in far too much).
+    """
+    from scipy import sparse
+    from scipy.linalg import lu_factor, lu_solve
+
+    levels = []
+    cell = 3.0 * spacing
+    while A.shape[0] > COARSE_SIZE:
+        cube = np.floor((points - points.min(axis=0)) / cell).astype(np.int64)
+        size = cube.max(axis=0) + 1
+        _, aggregate = np.unique((cube[:, 0] * size[1] + cube[:, 1]) * size[2] + cube[:, 2],
+                                 return_inverse=True)
+        cell *= 3.0
+        n_coarse = int(aggregate.max()) + 1
+        # A level that removes under a fifth of the unknowns costs a level for little coarsening.
+        if n_coarse > 0.8 * A.shape[0]:
+            continue
+        inv_diag = 1.0 / A.diagonal()
+        # Smoothed aggregation's damping (Vaněk, Mandel & Brezina 1996): it minimises the largest
+        # λ (1 − ωλ)² over D⁻¹A's spectrum [0, ρ]; the Jacobi sweeps use it too.
+        omega = 4.0 / (3.0 * _spectral_radius(A, inv_diag))
+        T = sparse.csr_matrix((np.ones(A.shape[0]), (np.arange(A.shape[0]), aggregate)),
+                              shape=(A.shape[0], n_coarse))
+        P = (T - omega * (sparse.diags(inv_diag) @ A @ T)).tocsr()
+        levels.append((A, P, P.T.tocsr(), omega * inv_diag))
+        counts = np.bincount(aggregate, minlength=n_coarse)[:, None]
+        points = (T.T @ points) / counts
+        A = (P.T @ A @ P).tocsr()
+    coarse = lu_factor(A.toarray())
+
+    def cycle(b: np.ndarray, level: int = 0) -> np.ndarray:
+        if level == len(levels):
+            return lu_solve(coarse, b)
+        A, P, R, smoother = levels[level]
+        x = smoother * b
+        for _ in range(SMOOTHING_SWEEPS - 1):
+            x += smoother * (b - A @ x)
+        x += P @ cycle(R @ (b - A @ x), level + 1)
+        for _ in range(SMOOTHING_SWEEPS):
+            x += smoother * (b - A @ x)
+        return x
+
+    return cycle
+
+
+def _spectral_radius(A: sparse.csr_matrix, inv_diag: np.ndarray) -> float:
+    """An upper estimate of the spectral radius of ``D⁻¹ A`` (a few power iterations, seeded)."""
+    x = np.random.default_rng(0).standard_normal(A.shape[0])
+    for _ in range(12):
+        x = inv_diag * (A @ x)
+        x /= np.linalg.norm(x)
+    # Power iteration approaches ρ from below: 10 % over its 12th step is an upper bound in practice,
+    # so ω ρ ≤ 4/3 stays well inside the damped Jacobi's limit ω ρ < 2.
+    return 1.1 * float(np.linalg.norm(inv_diag * (A @ x)))
+
+
+def warn_unconverged(info: int) -> None:
+    """CG's result is finite even when it stops early; say so rather than pass it on silently."""
+    if info > 0:
+        logging.getLogger("usd_hairfield").warning(
+            "the field solve stopped after %d conjugate-gradient iterations short of its tolerance; "
+            "the hair directions are approximate", info)
