@@ -6,6 +6,11 @@ at the south pole; with ``--vortex`` a counter-clockwise vortex on the equator i
 path's face solve); with ``--edges`` a zonal line of "along" edges (W = 10) circles the equator (the
 CG path); ``--direct`` times the reference SuperLU solve too (small levels only), ``--jacobi`` a
 Jacobi-preconditioned CG of Equation 1 from the same start, the edge CG's predecessor.
+
+The solver's thresholds (``usd_hairfield/field/solve.py``) and tolerances (``field/edge_cg.py``) were
+set from these runs (figures: ``benchmarks/RESULTS.md``): the direct solve against the edge CG,
+``--edges --direct`` at the levels around ``DIRECT_MAX_EDGES_WITH_EDGE_CONSTRAINTS``; the CG's
+tolerances, ``--edges`` at levels 6–8; the edge CG against its predecessor, ``--edges --jacobi``.
 """
 
 from __future__ import annotations

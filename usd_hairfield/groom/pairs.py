@@ -4,6 +4,7 @@ Two points closer than the radius lie in the same cube or in neighbouring ones. 
 sorted by cube; the cubes of a column along z are consecutive in that order, so the (up to three)
 cubes a cube meets in a neighbouring column are found with one binary search and the two keys after
 it. Every pair of points in two neighbouring cubes is then a candidate; the exact distance decides.
+This is the roots' conflict search at every coat size (it finds the pairs a k-d tree would).
 """
 
 from __future__ import annotations

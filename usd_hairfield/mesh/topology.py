@@ -234,7 +234,8 @@ def connected_components(n: int, a: np.ndarray, b: np.ndarray) -> tuple[int, np.
 
     Parallel union–find in numpy: every root hooks onto the lowest root it shares an edge with and
     paths are then halved until every node points at its root; edges inside one tree drop out.
-    A mesh needs a handful of rounds.
+    A mesh needs a handful of rounds. It serves every mesh size (the triangulation and the field's
+    split both call it), so reading a mesh needs no scipy.
     """
     parent = np.arange(n, dtype=np.int64)
     a, b = np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64)
