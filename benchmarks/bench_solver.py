@@ -6,6 +6,11 @@ at the south pole; with ``--vortex`` a counter-clockwise vortex on the equator i
 path's face solve); with ``--edges`` a zonal line of "along" edges (W = 10) circles the equator (the
 CG path); ``--direct`` times the reference SuperLU solve too (small levels only), ``--jacobi`` a
 Jacobi-preconditioned CG of Equation 1 from the same start, the edge CG's predecessor.
+
+The solver's thresholds (``usd_hairfield/field/solve.py``) and tolerances (``field/edge_cg.py``) were
+set from these runs (figures: ``benchmarks/RESULTS.md``): the direct solve against the edge CG,
+``--edges --direct`` at the levels around ``DIRECT_MAX_EDGES_WITH_EDGE_CONSTRAINTS``; the CG's
+tolerances, ``--edges`` at levels 6–8; the edge CG against its predecessor, ``--edges --jacobi``.
 """
 
 from __future__ import annotations
@@ -82,11 +87,12 @@ def _equator_line(mesh, constraints) -> None:
 def _jacobi_cg(mesh, constraints) -> np.ndarray:
     from scipy.sparse.linalg import LinearOperator, cg
 
-    from usd_hairfield.field import solve
+    from usd_hairfield.field import edge_cg, equation1
 
-    A, rhs = solve.equation1(mesh, constraints)
+    A, rhs = equation1.assemble(mesh, constraints)
     diagonal = A.diagonal()
-    x, info = cg(A, rhs, x0=solve.solve_split(mesh, constraints), rtol=solve.EDGE_CG_RTOL,
+    start = solve_one_form(mesh, constraints, method="split")[0]
+    x, info = cg(A, rhs, x0=start, rtol=edge_cg.EDGE_CG_RTOL,
                  maxiter=20_000, M=LinearOperator(A.shape, matvec=lambda r: r / diagonal, dtype=np.float64))
     return x
 
