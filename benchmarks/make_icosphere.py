@@ -17,7 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from meshes import equator_edges, icosphere_arrays  # noqa: E402
-from usd_hairfield.schema.authoring import (  # noqa: E402
+from usd_hairfield.authoring import (  # noqa: E402
     apply_hair_field, set_edge_constraints, set_face_constraints, set_vertex_constraints)
 
 

@@ -12,7 +12,8 @@ from pxr import Sdf, Usd, UsdGeom, Vt
 from usd_hairfield.errors import ConstraintError, InputError
 from usd_hairfield.mesh.read import read_hair_types, read_mesh_input, read_regions
 from usd_hairfield.mesh.topology import half_edges
-from usd_hairfield.schema import authoring, tokens
+from usd_hairfield import authoring
+from usd_hairfield.schema import tokens
 from usd_hairfield.schema.plugin import register_plugin
 
 register_plugin()
@@ -89,9 +90,9 @@ def test_apply_hair_field_refuses_a_non_mesh(stage):
 
 
 @pytest.mark.parametrize("settings, problem", [
-    (dict(preset="poodle"), "one of mouse, grass"),
-    (dict(count=-1), "count"),
-    (dict(count=2.5), "count"),
+    (dict(preset="poodle"), "hairfield:preset is 'poodle'; it must be one of mouse, grass"),
+    (dict(count=-1), "hairfield:count is negative (-1); it must be an integer in 0..2147483647"),
+    (dict(count=2.5), "hairfield:count is 2.5"),
     (dict(lift_angle=120.0), "(0, 90] degrees"),
     (dict(bake_direction_map="yes"), "True or False"),
     (dict(length_scale=0.0), "> 0"),
@@ -136,10 +137,10 @@ def test_face_constraints_round_trip(grid):
 
 @pytest.mark.parametrize("setter, values, problem", [
     (authoring.set_vertex_constraints, {9: 1.0}, "out of range"),
-    (authoring.set_vertex_constraints, np.ones(8), "8 point values given, the mesh has 9"),
+    (authoring.set_vertex_constraints, np.ones(8), "vertexConstraint has 8 values but vertex interpolation needs 9"),
     (authoring.set_vertex_constraints, {0: float("nan")}, "finite"),
     (authoring.set_face_constraints, {-1: 1.0}, "out of range"),
-    (authoring.set_face_constraints, np.ones(5), "5 face values given, the mesh has 4"),
+    (authoring.set_face_constraints, np.ones(5), "faceConstraint has 5 values but uniform interpolation needs 4"),
 ])
 def test_constraints_of_the_wrong_size_are_refused(grid, setter, values, problem):
     with pytest.raises(ConstraintError, match=problem) as caught:
@@ -282,9 +283,21 @@ def test_hair_types(grid):
         "zigzag": {"bends": 4, "bendAngle": 90.0, "color": pytest.approx((0.8, 0.6, 0.3))}}
     with pytest.raises(InputError, match="cannot apply HairTypeAPI"):
         authoring.set_hair_type(grid, "two words", fraction=0.5)
-    with pytest.raises(InputError, match="tip_taper"):
+    with pytest.raises(InputError, match=re.escape("hairtype:awl:tipTaper is 1.5; it must be a number in 0..1")):
         authoring.set_hair_type(grid, "awl", tip_taper=1.5)
     assert "HairTypeAPI:awl" not in grid.GetAppliedSchemas()
+
+
+def test_hair_type_shape_fields_and_regions(grid):
+    authoring.set_hair_type(grid, "spike", length_mean=3.0, diameter_mean=100.0, length_std_dev=0.5,
+                            diameter_std_dev=10.0, bends=1, bends_max=3, droop=12.0,
+                            regions=["Tail", "snout"])
+    assert read_hair_types(grid)["spike"] == {
+        "lengthMean": 3.0, "diameterMean": 100.0, "lengthStdDev": 0.5, "diameterStdDev": 10.0,
+        "bends": 1, "bendsMax": 3, "droop": 12.0, "regions": ("Tail", "snout")}
+    with pytest.raises(InputError, match=re.escape("hairtype:spike:bendsMax is 13; it must be an "
+                                                   "integer in 0..12")):
+        authoring.set_hair_type(grid, "spike", bends_max=13)
 
 
 def test_hair_type_on_a_non_mesh_is_refused(stage):

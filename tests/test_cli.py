@@ -10,10 +10,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from pxr import UsdGeom
+from pxr import Sdf, UsdGeom
 
 from usd_hairfield.cli import main
-from usd_hairfield.schema import authoring
+from usd_hairfield import authoring
 from usd_scenes import define_mesh, new_stage, read_curves, sphere_asset
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -106,7 +106,7 @@ def grid_asset(path, *, nx=6, ny=6, constrain=True, **settings):
     (lambda prim: prim.GetAttribute("primvars:hairfield:vertexConstraint").Set([1.0, 2.0]),
      "primvars:hairfield:vertexConstraint has 2 values"),
     (lambda prim: UsdGeom.PrimvarsAPI(prim).CreatePrimvar(
-        "hairfield:density", authoring.Sdf.ValueTypeNames.FloatArray, UsdGeom.Tokens.constant).Set([-3.0]),
+        "hairfield:density", Sdf.ValueTypeNames.FloatArray, UsdGeom.Tokens.constant).Set([-3.0]),
      "negative densities"),
     (lambda prim: UsdGeom.Mesh(prim).GetPointsAttr().Set(
         [(float("nan"), 0, 0)] + [tuple(p) for p in UsdGeom.Mesh(prim).GetPointsAttr().Get()][1:]),

@@ -6,7 +6,8 @@ import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, Vt
 
 import usd_hairfield
-from usd_hairfield.schema import authoring, tokens
+from usd_hairfield import authoring
+from usd_hairfield.schema import tokens
 from usd_scenes import define_mesh, new_stage, read_curves
 
 

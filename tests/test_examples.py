@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from usd_hairfield.mesh.topology import build_trimesh
-from usd_hairfield.schema import authoring, tokens
+from usd_hairfield import authoring
+from usd_hairfield.schema import tokens
 from pxr import Usd, UsdGeom
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "paper"

@@ -74,8 +74,8 @@ def test_grass_has_its_own_types():
 @pytest.mark.parametrize("overrides, message", [
     ({"guard": {"colour": 1.0}}, "unknown field"),
     ({"new": {"fraction": 0.1}}, "needs lengthMean and diameterMean"),
-    ({"guard": {"tipTaper": 1.5}}, "tipTaper 1.5 outside"),
-    ({"zigzag": {"bends": 20}}, "bends 20..20 outside"),
+    ({"guard": {"tipTaper": 1.5}}, "hairtype:guard:tipTaper is 1.5; it must be a number in 0..1"),
+    ({"zigzag": {"bends": 20}}, r"hairtype:zigzag:bends is 20; it must be an integer in 0\.\.12"),
     ({n: {"fraction": 0.0} for n in ("guard", "awl", "auchene", "zigzag")}, "no hair type"),
 ])
 def test_bad_hair_types_are_clear_errors(overrides, message):
@@ -84,5 +84,5 @@ def test_bad_hair_types_are_clear_errors(overrides, message):
 
 
 def test_unknown_preset():
-    with pytest.raises(ConstraintError, match="unknown hairfield:preset 'cat'"):
+    with pytest.raises(ConstraintError, match="hairfield:preset is 'cat'; it must be one of mouse, grass"):
         resolve_types("cat")

@@ -9,7 +9,7 @@ import usd_hairfield
 from usd_hairfield.cli import main
 from usd_hairfield.errors import InputError
 from usd_hairfield.inspect import inspect_file
-from usd_hairfield.schema import authoring
+from usd_hairfield import authoring
 from usd_scenes import define_mesh, new_stage
 
 

@@ -20,7 +20,7 @@ import pytest
 from pxr import Sdf, UsdGeom
 
 import usd_hairfield
-from usd_hairfield.schema import authoring
+from usd_hairfield import authoring
 
 from meshes import icosphere_arrays
 from usd_scenes import define_mesh, new_stage

@@ -12,7 +12,8 @@ from pxr import Gf, Sdf, Usd, UsdGeom
 
 import usd_hairfield
 from usd_hairfield.groom.presets import MOUSE
-from usd_hairfield.schema import authoring, tokens
+from usd_hairfield import authoring
+from usd_hairfield.schema import tokens
 from usd_scenes import define_mesh, new_stage, read_curves, sphere_asset
 
 

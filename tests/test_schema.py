@@ -104,8 +104,8 @@ def test_hair_field_api_properties(registry, name, type_name, fallback, interpol
 
 def test_hair_field_api_preset_tokens_and_output_relationship(registry):
     definition = registry.FindAppliedAPIPrimDefinition(tokens.HAIR_FIELD_API)
-    assert {"mouse", "grass"} <= set(definition.GetAttributeDefinition(tokens.PRESET)
-                                     .GetMetadata("allowedTokens"))
+    assert tuple(definition.GetAttributeDefinition(tokens.PRESET).GetMetadata("allowedTokens")) == \
+        tokens.PRESET_TOKENS
     assert definition.GetRelationshipDefinition(tokens.OUTPUT)
     assert len(definition.GetPropertyNames()) == 17
 

@@ -12,7 +12,8 @@ import usd_hairfield  # noqa: F401  (registers the schema plugin before pxr buil
 from pxr import Sdf, Usd, UsdGeom, UsdValidation, Vt
 
 from usd_hairfield.errors import InputError
-from usd_hairfield.schema import authoring, tokens
+from usd_hairfield import authoring
+from usd_hairfield.schema import tokens
 from usd_hairfield.validation import Problem, register_validators, validate, validator_names
 
 MESH = "/Asset/Body"
@@ -167,17 +168,16 @@ BROKEN = [
     (_bad_indexed, "ConstraintPrimvars", MESH,
      "edgeConstraint has 3 values but faceVarying interpolation needs 24"),
     (_nan_constraint, "ConstraintPrimvars", MESH, "1 non-finite"),
-    (_negative_density_primvar, "ConstraintPrimvars", MESH, "density has 1 negative values"),
+    (_negative_density_primvar, "ConstraintPrimvars", MESH, "density has 1 negative densities (min -1)"),
     (_api_on_xform, "SchemaPlacement", "/Asset/Rig", "HairFieldAPI may only apply to a Mesh"),
     (_region_api_on_mesh, "SchemaPlacement", MESH, "HairFieldRegionAPI may only apply to a GeomSubset"),
     (_region_out_of_range, "Regions", MESH + "/belly", "1 face indices outside 0..5 (first: 9)"),
-    (_negative_region_density, "Regions", MESH + "/back", "hairfield:density -5"),
-    (_region_without_density, "Regions", MESH + "/back", "has no hairfield:density"),
+    (_negative_region_density, "Regions", MESH + "/back",
+     "hairfield:density is negative (-5); it must be a number >= 0 hairs/mm²"),
     (_overlapping_regions, "Regions", MESH, "1 faces lie in more than one region (first: face 2)"),
-    (_fraction_above_one, "HairTypes", MESH, "hairtype:guard:fraction is 1.5"),
     (_new_type_without_sizes, "HairTypes", MESH, "needs lengthMean and diameterMean"),
-    (_unknown_preset, "FieldSettings", MESH, "unknown hairfield:preset 'cat'"),
-    (_lift_angle, "FieldSettings", MESH, "liftAngle must lie in (0, 90] degrees, not 120"),
+    (_unknown_preset, "FieldSettings", MESH, "hairfield:preset is 'cat'; it must be one of mouse, grass"),
+    (_lift_angle, "FieldSettings", MESH, "hairfield:liftAngle is 120; it must be an angle in (0, 90] degrees"),
     (_huge_count, "HairBudget", MESH, "the coat would have 1,000,000,000 hairs"),
     (_huge_density, "HairBudget", MESH, "over the memory budget of 4.0 GiB; set hairfield:count"),
     (_nan_point, "MeshTopology", MESH, "non-finite"),
@@ -257,6 +257,10 @@ WARNED = [
     (_bake_without_st, "FieldSettings", MESH, "no primvars:st"),
     (_unrestricted_regions, "Regions", MESH, "is unrestricted"),
     (_fractions_sum_above_one, "HairTypes", MESH, "sum to 1.657 > 1"),
+    # Processing normalises the fractions, so one above 1 is no error (issue 11: the rules agree).
+    (_fraction_above_one, "HairTypes", MESH, "sum to 2.478 > 1"),
+    # The schema: a region without a density uses the mesh's.
+    (_region_without_density, "Regions", MESH + "/back", "has no hairfield:density: its faces use"),
     (_hair_type_on_ungroomed_mesh, "SchemaPlacement", "/Asset/Eye", "HairTypeAPI without HairFieldAPI"),
 ]
 

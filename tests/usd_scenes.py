@@ -8,7 +8,7 @@ import numpy as np
 from pxr import Gf, Usd, UsdGeom
 
 import usd_hairfield  # noqa: F401  (registers the schemas)
-from usd_hairfield.schema import authoring
+from usd_hairfield import authoring
 
 
 def define_mesh(stage: Usd.Stage, path: str, points, counts, indices) -> Usd.Prim:

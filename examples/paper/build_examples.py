@@ -26,7 +26,8 @@ if __name__ == "__main__" and __package__ is None:  # run as a script from a che
     sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 # The package registers its schemas with USD on import: before pxr builds its schema registry.
-from usd_hairfield.schema import authoring, tokens  # noqa: E402
+from usd_hairfield import authoring  # noqa: E402
+from usd_hairfield.schema import tokens  # noqa: E402
 from pxr import Sdf, Usd, UsdGeom, Vt  # noqa: E402
 
 METERS_PER_UNIT = 0.01

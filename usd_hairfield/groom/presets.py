@@ -31,16 +31,12 @@ from typing import Mapping
 import numpy as np
 
 from ..errors import ConstraintError
-from ..schema import tokens
+from ..schema import rules, tokens
 
 #: Regional hair densities of the mouse in hairs/mm² [C67] (neck, shoulder, back, legs, belly), as
 #: the paper uses them; the mouse example assigns them to its region subsets.
 MOUSE_REGION_DENSITY = MappingProxyType(
     {"neck": 73.8, "shoulder": 69.6, "back": 63.2, "legs": 61.5, "belly": 59.6})
-
-#: The most bends a hair may have (keeps the per-hair point count bounded).
-MAX_BENDS = 12
-
 
 @dataclass(frozen=True)
 class HairType:
@@ -50,12 +46,12 @@ class HairType:
     ----------
     name : the type's name (the ``HairTypeAPI`` instance name).
     fraction : share of the hairs; for a region-restricted type, its share of the hairs in its regions.
-    length_mean, length_std : mm.
-    diameter_mean, diameter_std : µm, at the root.
+    length_mean, length_std_dev : mm.
+    diameter_mean, diameter_std_dev : µm, at the root.
     bends : fewest sharp bends; ``bends_max`` : most (drawn uniformly per hair in between).
     bend_angle : degrees each bend turns the hair by.
-    tip_fraction : ``tipTaper``, the tip's diameter as a fraction of the root's (1 = no taper, 0 = a
-        sharp tip); the width at arc-length fraction s is ``diameter · (1 − (1 − tip_fraction) · s²)``.
+    tip_taper : ``tipTaper``, tip diameter / root diameter (1 = no taper, 0 = a sharp tip); the
+        width at arc-length fraction s is ``diameter · (1 − (1 − tip_taper) · s²)``.
     droop : degrees the hair's gentle curve turns it towards the skin from root to tip.
     color : (3,) display colour.
     regions : substrings of region names (case-insensitive) this type is limited to; empty = anywhere.
@@ -64,60 +60,59 @@ class HairType:
     name: str
     fraction: float
     length_mean: float
-    length_std: float
+    length_std_dev: float
     diameter_mean: float
-    diameter_std: float
+    diameter_std_dev: float
     bends: int = 0
     bends_max: int = 0
     bend_angle: float = 0.0
-    tip_fraction: float = 0.2
+    tip_taper: float = 0.2
     droop: float = 0.0
     color: tuple = (0.8, 0.8, 0.8)
     regions: tuple = ()
 
 
 #: ``HairTypeAPI`` field names (``hairtype:<name>:<field>``) → :class:`HairType` attribute.
-TYPE_FIELDS = MappingProxyType({
-    "fraction": "fraction", "lengthMean": "length_mean", "lengthStdDev": "length_std",
-    "diameterMean": "diameter_mean", "diameterStdDev": "diameter_std", "bends": "bends",
-    "bendsMax": "bends_max", "bendAngle": "bend_angle", "tipTaper": "tip_fraction", "droop": "droop",
-    tokens.HAIR_TYPE_COLOR: "color", "regions": "regions"})
+TYPE_FIELDS = MappingProxyType({field: rule.key for field, rule in rules.HAIR_TYPE.items()})
+#: :class:`HairType` attribute → its rule.
+_RULES = {rule.key: rule for rule in rules.HAIR_TYPE.values()}
 
 #: Region names that take the mouse's whiskers (substrings, case-insensitive).
 WHISKER_REGIONS = ("snout", "muzzle", "whisker", "mystac")
 
 MOUSE = (
     # shares [C66]; lengths after [D26] (estimate); diameters ranked as [S07] (estimate).
-    HairType("guard", 0.023, 10.0, 1.0, 40.0, 5.0, droop=10.0, tip_fraction=0.15,
+    HairType("guard", 0.023, 10.0, 1.0, 40.0, 5.0, droop=10.0, tip_taper=0.15,
              color=(0.85, 0.20, 0.15)),
-    HairType("awl", 0.244, 7.5, 0.8, 30.0, 4.0, droop=8.0, tip_fraction=0.2,
+    HairType("awl", 0.244, 7.5, 0.8, 30.0, 4.0, droop=8.0, tip_taper=0.2,
              color=(0.95, 0.65, 0.20)),
     # one sharp bend [S07]; real bends are close to 90°, 70° keeps the tip from pointing backwards.
     HairType("auchene", 0.019, 7.0, 0.8, 22.0, 3.0, bends=1, bends_max=1, bend_angle=70.0, droop=5.0,
-             tip_fraction=0.2, color=(0.30, 0.70, 0.30)),
+             tip_taper=0.2, color=(0.30, 0.70, 0.30)),
     # three to four alternating bends [D26, S07]; thinnest type [S07]; 12 µm is an estimate.
     HairType("zigzag", 0.715, 5.5, 0.6, 12.0, 2.0, bends=3, bends_max=4, bend_angle=70.0, droop=5.0,
-             tip_fraction=0.3, color=(0.30, 0.50, 0.90)),
+             tip_taper=0.3, color=(0.30, 0.50, 0.90)),
     # mystacial whiskers [DM09]: 5–30 mm long [IW75] (mean, spread estimates); 80 µm at the base and
     # 2 % of the pad's hairs (about 30 whiskers on a pad of ~25 mm² at ~60 hairs/mm²) are estimates.
-    HairType("vibrissa", 0.02, 15.0, 6.0, 80.0, 20.0, droop=15.0, tip_fraction=0.05,
+    HairType("vibrissa", 0.02, 15.0, 6.0, 80.0, 20.0, droop=15.0, tip_taper=0.05,
              color=(0.95, 0.95, 0.95), regions=WHISKER_REGIONS),
 )
 
 GRASS = (
     # Turf grass: blades 2–4 mm wide, 40–80 mm long when kept (estimates for Lolium/Poa lawns).
-    HairType("blade", 0.80, 60.0, 15.0, 3000.0, 700.0, droop=35.0, tip_fraction=0.1,
+    HairType("blade", 0.80, 60.0, 15.0, 3000.0, 700.0, droop=35.0, tip_taper=0.1,
              color=(0.25, 0.60, 0.15)),
-    HairType("fine", 0.15, 40.0, 10.0, 1200.0, 300.0, droop=25.0, tip_fraction=0.1,
+    HairType("fine", 0.15, 40.0, 10.0, 1200.0, 300.0, droop=25.0, tip_taper=0.1,
              color=(0.45, 0.75, 0.25)),
     # flowering stems stand taller and straighter (estimate).
-    HairType("stem", 0.05, 110.0, 20.0, 1500.0, 300.0, droop=10.0, tip_fraction=0.7,
+    HairType("stem", 0.05, 110.0, 20.0, 1500.0, 300.0, droop=10.0, tip_taper=0.7,
              color=(0.80, 0.75, 0.35)),
 )
 
 #: preset name → (types, default density in hairs/mm²). The mouse's default is its back [C67]; grass
 #: has about 30,000 shoots per m² (estimate for a lawn).
-PRESETS = MappingProxyType({"mouse": (MOUSE, 63.2), "grass": (GRASS, 0.03)})
+PRESETS = MappingProxyType({tokens.PRESET_MOUSE: (MOUSE, 63.2), tokens.PRESET_GRASS: (GRASS, 0.03)})
+assert tuple(PRESETS) == tokens.PRESET_TOKENS
 
 
 def preset_density(preset: str) -> float:
@@ -139,9 +134,10 @@ def resolve_types(preset: str, overrides: Mapping[str, Mapping[str, object]] = M
     for name, values in overrides.items():
         unknown = sorted(set(values) - set(TYPE_FIELDS))
         if unknown:
-            raise ConstraintError(f"HairTypeAPI:{name} has unknown field(s) {', '.join(unknown)} "
+            raise ConstraintError(f"{tokens.HAIR_TYPE_API}:{name} has unknown field(s) {', '.join(unknown)} "
                                   f"(known: {', '.join(TYPE_FIELDS)})")
-        changes = {TYPE_FIELDS[key]: _convert(TYPE_FIELDS[key], value) for key, value in values.items()}
+        changes = {TYPE_FIELDS[key]: _convert(TYPE_FIELDS[key], rules.HAIR_TYPE[key].check(
+            value, tokens.hair_type_attr(name, key))) for key, value in values.items()}
         if name in types:
             # A new bend count is the count, unless a range is asked for as well.
             if "bends" in changes and "bends_max" not in changes:
@@ -149,10 +145,10 @@ def resolve_types(preset: str, overrides: Mapping[str, Mapping[str, object]] = M
             types[name] = replace(types[name], **changes)
         else:
             if "length_mean" not in changes or "diameter_mean" not in changes:
-                raise ConstraintError(f"HairTypeAPI:{name} is a new hair type: it needs lengthMean and "
-                                      f"diameterMean")
-            changes.setdefault("length_std", 0.1 * changes["length_mean"])
-            changes.setdefault("diameter_std", 0.1 * changes["diameter_mean"])
+                raise ConstraintError(f"{tokens.HAIR_TYPE_API}:{name} is a new hair type: it needs "
+                                      f"{tokens.TYPE_LENGTH_MEAN} and {tokens.TYPE_DIAMETER_MEAN}")
+            changes.setdefault("length_std_dev", 0.1 * changes["length_mean"])
+            changes.setdefault("diameter_std_dev", 0.1 * changes["diameter_mean"])
             changes.setdefault("fraction", 0.0)
             changes.setdefault("color", _color_of(name))
             types[name] = HairType(name=name, **changes)
@@ -167,7 +163,7 @@ def straight_type(types: tuple[HairType, ...]) -> HairType:
     free = [t for t in types if not t.regions and t.fraction > 0]
     share = np.array([t.fraction for t in free]) / sum(t.fraction for t in free)
     mean = {attr: float(share @ [getattr(t, attr) for t in free])
-            for attr in ("length_mean", "length_std", "diameter_mean", "diameter_std", "tip_fraction")}
+            for attr in ("length_mean", "length_std_dev", "diameter_mean", "diameter_std_dev", "tip_taper")}
     return HairType("straight", 1.0, color=(0.7, 0.7, 0.7), **mean)
 
 
@@ -175,18 +171,15 @@ def _preset(preset: str):
     try:
         return PRESETS[preset]
     except KeyError:
-        raise ConstraintError(f"unknown hairfield:preset {preset!r} (known: {', '.join(PRESETS)})") from None
+        rules.FIELD_SETTINGS["preset"].check(preset)
+        raise
 
 
 def _convert(attr: str, value):
+    """A checked field value as :class:`HairType` holds it: region names split and lower-cased."""
     if attr == "regions":
-        names = value.replace(",", " ").split() if isinstance(value, str) else list(value)
-        return tuple(str(n).lower() for n in names)
-    if attr == "color":
-        return tuple(float(c) for c in value)
-    if attr in ("bends", "bends_max"):
-        return int(round(float(value)))
-    return float(value)
+        return tuple(n.lower() for names in value for n in names.replace(",", " ").split())
+    return value
 
 
 def _with_bends_max(t: HairType) -> HairType:
@@ -194,25 +187,9 @@ def _with_bends_max(t: HairType) -> HairType:
 
 
 def _checked(t: HairType) -> HairType:
-    problems = []
-    if not (np.isfinite(t.fraction) and t.fraction >= 0):
-        problems.append(f"fraction {t.fraction} is negative")
-    for attr in ("length_mean", "diameter_mean"):
-        if not (np.isfinite(getattr(t, attr)) and getattr(t, attr) > 0):
-            problems.append(f"{attr} {getattr(t, attr)} is not positive")
-    for attr in ("length_std", "diameter_std", "droop"):
-        if not (np.isfinite(getattr(t, attr)) and getattr(t, attr) >= 0):
-            problems.append(f"{attr} {getattr(t, attr)} is negative")
-    if not 0 <= t.bends <= t.bends_max <= MAX_BENDS:
-        problems.append(f"bends {t.bends}..{t.bends_max} outside 0..{MAX_BENDS}")
-    if not 0.0 <= t.bend_angle <= 150.0:
-        problems.append(f"bendAngle {t.bend_angle} outside 0..150 degrees")
-    if not 0.0 <= t.tip_fraction <= 1.0:
-        problems.append(f"tipTaper {t.tip_fraction} outside [0, 1]")
-    if len(t.color) != 3:
-        problems.append("displayColor needs three components")
-    if problems:
-        raise ConstraintError(f"HairTypeAPI:{t.name}: " + "; ".join(problems))
+    """``t`` if every field keeps its rule (``schema.rules.HAIR_TYPE``), else the first problem raised."""
+    for attr, rule in _RULES.items():
+        rule.check(getattr(t, attr), tokens.hair_type_attr(t.name, rule.name))
     return t
 
 

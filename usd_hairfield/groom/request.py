@@ -14,13 +14,15 @@ from typing import TYPE_CHECKING, Mapping
 import numpy as np
 
 from ..errors import InputError
+from ..schema import rules, tokens
 
 if TYPE_CHECKING:  # the mesh stage's plain output; groom never loads pxr
     from ..mesh.read import MeshInput
 
 log = logging.getLogger("usd_hairfield")
 
-INTERPOLATIONS = ("constant", "uniform", "vertex", "faceVarying")
+#: The density primvar's interpolations once read: the reader brings ``varying`` to ``vertex``.
+INTERPOLATIONS = tuple(i for i in rules.PRIMVARS[tokens.DENSITY_PRIMVAR].interpolations if i != "varying")
 METHODS = ("field", "wind")
 
 
@@ -79,7 +81,7 @@ class CoatRequest:
     memory_budget : refuse coats whose estimated memory exceeds this many bytes.
     """
 
-    preset: str = "mouse"
+    preset: str = tokens.PRESET_MOUSE
     count: int = 0
     seed: int = 0
     lift_angle: float = 20.0
@@ -100,18 +102,12 @@ def check_request(request: CoatRequest) -> None:
     """Raise :class:`~usd_hairfield.errors.InputError` for values no coat can be grown from."""
     if request.method not in METHODS:
         raise InputError(f"unknown method {request.method!r} (expected one of {', '.join(METHODS)})")
-    if int(request.count) < 0:
-        raise InputError(f"hairfield:count is negative ({request.count})")
-    if not 0.0 < float(request.lift_angle) <= 90.0:
-        raise InputError(f"hairfield:liftAngle must lie in (0, 90] degrees, not {request.lift_angle}")
-    if not (np.isfinite(request.length_scale) and request.length_scale > 0.0):
-        raise InputError(f"hairfield:lengthScale must be positive, not {request.length_scale}")
-    if not (np.isfinite(request.region_blend) and request.region_blend >= 0.0):
-        raise InputError(f"hairfield:regionBlend must be zero or positive, not {request.region_blend}")
+    for key in ("preset", "count", "lift_angle", "length_scale", "region_blend"):
+        rules.FIELD_SETTINGS[key].check(getattr(request, key))
     if not (np.isfinite(request.mm_per_unit) and request.mm_per_unit > 0.0):
         raise InputError(f"metersPerUnit must be positive (got {request.mm_per_unit} mm per unit)")
     if request.density is not None and request.density.interpolation not in INTERPOLATIONS:
-        raise InputError(f"primvars:hairfield:density has unsupported interpolation "
+        raise InputError(f"{tokens.DENSITY_PRIMVAR} has unsupported interpolation "
                          f"{request.density.interpolation!r}")
 
 

@@ -36,13 +36,13 @@ MIN_SEGMENTS = 4
 class TypeTable:
     """Per-type shape parameters as arrays (one entry per type), in scene units and radians.
 
-    ``tip_taper`` is the fraction of the diameter the tip loses (1 − ``tipTaper``).
+    ``tip_taper`` is ``tipTaper``, tip diameter / root diameter.
     """
 
     length_mean: np.ndarray
-    length_std: np.ndarray
+    length_std_dev: np.ndarray
     diameter_mean: np.ndarray
-    diameter_std: np.ndarray
+    diameter_std_dev: np.ndarray
     bends: np.ndarray
     bends_max: np.ndarray
     bend_angle: np.ndarray
@@ -54,14 +54,14 @@ class TypeTable:
     def of(cls, types: tuple[HairType, ...], mm_per_unit: float, length_scale: float) -> "TypeTable":
         """Convert mm and µm to scene units and degrees to radians."""
         col = {attr: np.array([getattr(t, attr) for t in types], dtype=np.float64)
-               for attr in ("length_mean", "length_std", "diameter_mean", "diameter_std", "bends",
-                            "bends_max", "bend_angle", "tip_fraction", "droop")}
+               for attr in ("length_mean", "length_std_dev", "diameter_mean", "diameter_std_dev", "bends",
+                            "bends_max", "bend_angle", "tip_taper", "droop")}
         length = length_scale / mm_per_unit
         diameter = 1e-3 / mm_per_unit
-        return cls(col["length_mean"] * length, col["length_std"] * length,
-                   col["diameter_mean"] * diameter, col["diameter_std"] * diameter,
+        return cls(col["length_mean"] * length, col["length_std_dev"] * length,
+                   col["diameter_mean"] * diameter, col["diameter_std_dev"] * diameter,
                    col["bends"].astype(np.int64), col["bends_max"].astype(np.int64),
-                   np.radians(col["bend_angle"]), 1.0 - col["tip_fraction"], np.radians(col["droop"]),
+                   np.radians(col["bend_angle"]), col["tip_taper"], np.radians(col["droop"]),
                    MIN_WIDTH_UM * diameter)
 
 
@@ -143,8 +143,8 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
     widths : (P,) float32 diameters in scene units, tapering from root to tip.
     """
     h = len(root)
-    length = _size(table.length_mean[type_id], table.length_std[type_id], salt, hair, 0)
-    diameter = _size(table.diameter_mean[type_id], table.diameter_std[type_id], salt, hair, 2)
+    length = _size(table.length_mean[type_id], table.length_std_dev[type_id], salt, hair, 0)
+    diameter = _size(table.diameter_mean[type_id], table.diameter_std_dev[type_id], salt, hair, 2)
     spread = table.bends_max[type_id] - table.bends[type_id] + 1
     bends = table.bends[type_id] + np.minimum((hair_uniforms(salt, hair, 4) * spread).astype(np.int64),
                                               spread - 1)
@@ -197,9 +197,9 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
         coordinate += up * normal32[:, axis, None]
         coordinate += root32[:, axis, None]             # + 0 at the root: exactly the root
         points[:, axis] = coordinate.ravel()[keep]
-    # The fractions travelled become the widths in place: d (1 − taper · along²), floored.
+    # The fractions travelled become the widths in place: d (1 − (1 − tip_taper) · along²), floored.
     along *= along
-    along *= -table.tip_taper[type_id][:, None].astype(np.float32)
+    along *= -(1.0 - table.tip_taper[type_id])[:, None].astype(np.float32)
     along += np.float32(1.0)
     along *= diameter[:, None].astype(np.float32)
     widths = np.maximum(along, np.minimum(diameter, table.min_width).astype(np.float32)[:, None])

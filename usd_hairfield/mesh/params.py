@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..schema import tokens
+
 #: Defaults equal the fallbacks of ``schemas/schema.usda`` (a test keeps the two in step).
 DEFAULT_EDGE_WEIGHT = 10.0
 DEFAULT_LIFT_ANGLE = 20.0
@@ -12,7 +14,7 @@ DEFAULT_MAP_RESOLUTION = 1024
 
 @dataclass(frozen=True)
 class HairFieldParams:
-    """The HairFieldAPI uniforms of one mesh (SPEC §2.1).
+    """The HairFieldAPI uniforms of one mesh (SPEC §2.1); their rules are ``schema.rules.FIELD_SETTINGS``.
 
     Attributes
     ----------
@@ -27,7 +29,7 @@ class HairFieldParams:
     direction_map_resolution : texels along each side of the map.
     """
 
-    preset: str = "mouse"
+    preset: str = tokens.PRESET_MOUSE
     count: int = 0
     seed: int = 0
     edge_weight: float = DEFAULT_EDGE_WEIGHT

@@ -1,5 +1,7 @@
-"""Schemas: every USD name (``tokens``), plugin registration (``plugin``), authoring (``authoring``).
+"""Schemas, the ground floor: every USD name (``tokens``), every value's rule (``rules``), plugin
+registration (``plugin``).
 
-Nothing is imported here on purpose: the numpy-only stages import ``tokens`` and must not pull in
-``pxr`` with it. Use ``usd_hairfield.schema.plugin`` and ``usd_hairfield.schema.authoring`` directly.
+Nothing is imported here on purpose: the numpy-only stages import ``tokens`` and ``rules`` and must
+not pull in ``pxr`` with them. Use ``usd_hairfield.schema.plugin`` directly; the authoring API is
+``usd_hairfield.authoring``.
 """

@@ -18,7 +18,12 @@ EDGE_CONSTRAINT = "primvars:hairfield:edgeConstraint"       # float[], faceVaryi
 EDGE_WEIGHT_PRIMVAR = "primvars:hairfield:edgeWeight"       # float[], faceVarying, optional
 FACE_CONSTRAINT = "primvars:hairfield:faceConstraint"       # float[], uniform
 DENSITY_PRIMVAR = "primvars:hairfield:density"              # float[], hairs/mm², any interpolation
+REST = "primvars:rest"                                      # point3f[], vertex: the rest pose
+PRIMVARS_NAMESPACE = "primvars:"
 PRESET = "hairfield:preset"
+PRESET_MOUSE = "mouse"
+PRESET_GRASS = "grass"
+PRESET_TOKENS = (PRESET_MOUSE, PRESET_GRASS)   # allowedTokens of hairfield:preset (schema.usda)
 COUNT = "hairfield:count"
 SEED = "hairfield:seed"
 EDGE_WEIGHT = "hairfield:edgeWeight"
@@ -37,14 +42,31 @@ REGION_DENSITY = "hairfield:density"
 
 # HairTypeAPI:<name> on the Mesh: "hairtype:<name>:<field>" ----------------------------------------
 HAIR_TYPE_NAMESPACE = "hairtype"
-HAIR_TYPE_FIELDS = ("fraction", "lengthMean", "lengthStdDev", "diameterMean", "diameterStdDev",
-                    "bends", "bendsMax", "bendAngle", "tipTaper", "droop", "regions")
+TYPE_FRACTION = "fraction"
+TYPE_LENGTH_MEAN = "lengthMean"
+TYPE_LENGTH_STD_DEV = "lengthStdDev"
+TYPE_DIAMETER_MEAN = "diameterMean"
+TYPE_DIAMETER_STD_DEV = "diameterStdDev"
+TYPE_BENDS = "bends"
+TYPE_BENDS_MAX = "bendsMax"
+TYPE_BEND_ANGLE = "bendAngle"
+TYPE_TIP_TAPER = "tipTaper"           # tip diameter / root diameter
+TYPE_DROOP = "droop"
+TYPE_REGIONS = "regions"
+HAIR_TYPE_FIELDS = (TYPE_FRACTION, TYPE_LENGTH_MEAN, TYPE_LENGTH_STD_DEV, TYPE_DIAMETER_MEAN,
+                    TYPE_DIAMETER_STD_DEV, TYPE_BENDS, TYPE_BENDS_MAX, TYPE_BEND_ANGLE, TYPE_TIP_TAPER,
+                    TYPE_DROOP, TYPE_REGIONS)
 HAIR_TYPE_COLOR = "color"             # color3f, display colour of the type (not a scalar field)
 
 
 def hair_type_attr(name: str, field: str) -> str:
     """``hairtype:<name>:<field>``, the attribute of one HairTypeAPI instance."""
     return f"{HAIR_TYPE_NAMESPACE}:{name}:{field}"
+
+
+def primvar_base(name: str) -> str:
+    """A primvar's name without its ``primvars:`` namespace (what ``UsdGeom.PrimvarsAPI`` takes)."""
+    return name.removeprefix(PRIMVARS_NAMESPACE)
 
 
 # Output (SPEC §5) ----------------------------------------------------------------------------------

@@ -11,6 +11,7 @@ Registering is cheap (``import usd_hairfield`` does it); the checks themselves l
 Severity: an *error* is input the pipeline refuses or would have to guess about (a primvar of the
 wrong size, a negative density, an unknown preset); a *warning* is input the pipeline handles with a
 stated fallback (a mesh without constraints, an ``unrestricted`` region family, fractions above 1).
+Every range and its message comes from ``schema.rules``, the table authoring and the stages use.
 """
 
 from __future__ import annotations
@@ -41,17 +42,19 @@ CHECKS = {
         "on this mesh (indexed primvars flattened), finite values, and no negative densities or "
         "weights."),
     "FieldSettings": (True,
-        "The HairFieldAPI settings are in range (count >= 0, liftAngle in (0, 90] degrees, "
-        "lengthScale > 0, regionBlend >= 0, edgeWeight >= 0, metersPerUnit > 0), the preset is "
-        "known, and a mesh baking a direction map has primvars:st."),
+        "The HairFieldAPI settings keep their rules (count >= 0, liftAngle in (0, 90] degrees, "
+        "lengthScale > 0, regionBlend >= 0, edgeWeight >= 0, directionMapResolution in 1..32768, "
+        "metersPerUnit > 0), the preset is known, and a mesh baking a direction map has primvars:st."),
     "Regions": (True,
         "Region subsets (family hairfield:regions) are face subsets with face indices in range, a "
         "density >= 0 and HairFieldRegionAPI, in a partition or nonOverlapping family (an unrestricted "
-        "family, and its overlaps, are warnings)."),
+        "family, and its overlaps, and a region without density are warnings)."),
     "HairTypes": (True,
-        "HairTypeAPI instances have fractions in 0..1, positive lengths and diameters, bends >= 0 "
-        "and only known fields; a new type sets lengthMean and diameterMean; the fractions of the "
-        "preset with its overrides sum to at most 1 (above: a warning, they are normalised)."),
+        "HairTypeAPI instances keep the rules of their fields (fractions >= 0, positive lengths and "
+        "diameters, bends and bendsMax in 0..12, bendAngle in 0..150 degrees, tipTaper in 0..1, "
+        "droop >= 0) and have only known fields; a new type sets lengthMean and diameterMean; the "
+        "fractions of the preset with its overrides sum to at most 1 (above: a warning, they are "
+        "normalised)."),
     "Coverage": (True,
         "The mesh, and each of its connected components, carries at least one constraint; where "
         "none does, the field falls back to the stage's down direction along the surface (a "

@@ -1,10 +1,11 @@
 """The checks behind the package's validators: each takes one prim and returns its problems.
 
 A check returns ``[(severity, message)]`` or ``[(severity, message, prim_path)]`` where the problem is
-about another prim than the one checked (a region's GeomSubset). Each reads the stage with the mesh
-stage's readers and applies the rules of the stage that uses the value (topology, presets, groom
-request, budget), so that what passes here is what the pipeline accepts. The rules themselves, as
-the registry shows them, are ``CHECKS`` in :mod:`usd_hairfield.validation`.
+about another prim than the one checked (a region's GeomSubset). Each reads the stage through the
+mesh stage's own readers in their "collect every problem" mode and applies the rules of the stage
+that uses the value (``schema.rules``, topology, presets, groom request, budget), so that what passes
+here is what the pipeline accepts and a problem reads as the pipeline would refuse it. The rules
+themselves, as the registry shows them, are ``CHECKS`` in :mod:`usd_hairfield.validation`.
 """
 
 from __future__ import annotations
@@ -14,18 +15,21 @@ from pxr import Usd, UsdGeom
 
 from ..errors import BudgetError, HairFieldError
 from ..groom.budget import check_budget, estimate_hairs
-from ..groom.presets import PRESETS, resolve_types
+from ..groom.presets import resolve_types
 from ..groom.request import CoatRequest, check_request, coat_request
 from ..io.density_map import painted_density_scale
-from ..mesh.read import (PRIMVAR_INTERPOLATIONS, read_hair_types, read_mesh_input, read_params,
-                         read_points)
-from ..mesh.topology import build_trimesh, primvar_sizes
-from ..schema import tokens
+from ..mesh.primvars import PrimvarReader
+from ..mesh.read import (read_hair_types, read_mesh_input, read_params, read_regions, read_rest_pose,
+                         read_setting)
+from ..mesh.topology import build_trimesh
+from ..schema import rules, tokens
 from . import ERROR, WARNING
 
-#: Constraint primvars → the interpolations the mesh stage accepts for them (SPEC §2.1).
-#: Primvars whose values must not be negative (hairs/mm², weights).
-_NON_NEGATIVE = (tokens.EDGE_WEIGHT_PRIMVAR, tokens.DENSITY_PRIMVAR)
+
+def _errors(problems: list, prim: Usd.Prim | None = None) -> list:
+    """The problems a reader collected as findings; those about another prim name it."""
+    here = str(prim.GetPath()) if prim else None
+    return [(ERROR, p.problem) if p.prim in (None, here) else (ERROR, p.problem, p.prim) for p in problems]
 
 
 def is_groomed(prim: Usd.Prim) -> bool:
@@ -63,66 +67,35 @@ def schema_placement(prim: Usd.Prim):
 
 def mesh_topology(prim: Usd.Prim):
     """``usdHairField:MeshTopology`` (its rule: ``CHECKS['MeshTopology']`` in the package)."""
-    _, points, counts, indices = _mesh_arrays(prim)
-    if len(points) == 0 or len(counts) == 0:
-        return [(ERROR, "the mesh is empty (no points or no faces)")]
-    orientation = UsdGeom.Mesh(prim).GetOrientationAttr().Get()
-    build_trimesh(points, counts, indices, left_handed=orientation == UsdGeom.Tokens.leftHanded)
-    return []
+    problems = []
+    pose = read_rest_pose(prim, problems=problems)
+    if not problems:
+        orientation = UsdGeom.Mesh(prim).GetOrientationAttr().Get()
+        build_trimesh(pose.points, pose.counts, pose.indices,
+                      left_handed=orientation == UsdGeom.Tokens.leftHanded)
+    return _errors(problems, prim)
 
 
 def constraint_primvars(prim: Usd.Prim):
     """``usdHairField:ConstraintPrimvars`` (its rule: ``CHECKS['ConstraintPrimvars']`` in the package)."""
-    time, points, counts, indices = _mesh_arrays(prim, check_points=False)
-    needs = primvar_sizes(len(points), len(counts), len(indices))
-    primvars = UsdGeom.PrimvarsAPI(prim)
-    found = []
-    for name, allowed in PRIMVAR_INTERPOLATIONS.items():
-        primvar = primvars.GetPrimvar(name.removeprefix("primvars:"))
-        if not primvar or not primvar.HasAuthoredValue():
-            continue
-        interpolation = str(primvar.GetInterpolation())
-        if interpolation not in allowed:
-            found.append((ERROR, f"{name} has interpolation {interpolation!r}; use "
-                                 + " or ".join(repr(a) for a in allowed)))
-        raw = primvar.ComputeFlattened(time)
-        if raw is None:
-            found.append((ERROR, f"{name} cannot be flattened (its indices refer to missing values)"))
-            continue
-        values = np.asarray(raw, dtype=np.float64).ravel()
-        if len(values) != needs.get(interpolation, len(values)):
-            found.append((ERROR, f"{name} has {len(values)} values but {interpolation} interpolation "
-                                 f"needs {needs[interpolation]}"))
-        bad = ~np.isfinite(values)
-        if bad.any():
-            found.append((ERROR, f"{name} has {int(bad.sum())} non-finite (NaN or inf) values, "
-                                 f"first at element {int(np.argmax(bad))}"))
-        if name in _NON_NEGATIVE and np.any(values < 0):
-            found.append((ERROR, f"{name} has {int((values < 0).sum())} negative values "
-                                 f"(min {values[values < 0].min():g})"))
-    return found
+    pose = read_rest_pose(prim, problems=[])   # the pose's own problems are MeshTopology's
+    problems = []
+    reader = PrimvarReader(prim, pose.primvar_sizes, pose.time, problems=problems)
+    for name in rules.PRIMVARS:
+        reader.read(name)
+    return _errors(problems, prim)
 
 
 def field_settings(prim: Usd.Prim):
     """``usdHairField:FieldSettings`` (its rule: ``CHECKS['FieldSettings']`` in the package)."""
-    found = []
+    problems = []
+    params = read_params(prim, problems=problems)
+    found = _errors(problems, prim)
     try:
-        params = read_params(prim)
+        check_request(CoatRequest(mm_per_unit=UsdGeom.GetStageMetersPerUnit(prim.GetStage()) * 1000.0))
     except HairFieldError as exc:
-        # read_params joins every out-of-range setting into one message: report them one by one.
-        return [(ERROR, part) for part in exc.problem.split("; ")]
-    mm_per_unit = UsdGeom.GetStageMetersPerUnit(prim.GetStage()) * 1000.0
-    settings = dict(count=params.count, lift_angle=params.lift_angle, length_scale=params.length_scale,
-                    region_blend=params.region_blend, mm_per_unit=mm_per_unit)
-    for key, value in settings.items():
-        # One setting at a time against the groom stage's own rules, so that every bad one is listed.
-        try:
-            check_request(CoatRequest(**{key: value}))
-        except HairFieldError as exc:
-            found.append((ERROR, exc.problem))
-    if params.preset not in PRESETS:
-        found.append((ERROR, f"unknown {tokens.PRESET} {params.preset!r} (known: {', '.join(PRESETS)})"))
-    has_st = UsdGeom.PrimvarsAPI(prim).HasPrimvar(tokens.ST.removeprefix("primvars:"))
+        found.append((ERROR, exc.problem))
+    has_st = UsdGeom.PrimvarsAPI(prim).HasPrimvar(tokens.primvar_base(tokens.ST))
     if params.bake_direction_map and not has_st:
         found.append((WARNING, f"{tokens.BAKE_DIRECTION_MAP} is on but the mesh has no {tokens.ST}: "
                                f"no direction map can be baked"))
@@ -136,7 +109,9 @@ def regions(prim: Usd.Prim):
     if not subsets:
         return []
     n_faces = len(UsdGeom.Mesh(prim).GetFaceVertexCountsAttr().Get() or [])
-    found = []
+    problems = []
+    read_regions(prim, n_faces, problems=problems)   # face indices and densities, as the pipeline reads them
+    found = _errors(problems, prim)
     family_type = str(UsdGeom.Subset.GetFamilyType(imageable, tokens.REGION_FAMILY))
     if family_type == UsdGeom.Tokens.unrestricted:
         found.append((WARNING, f"family {tokens.REGION_FAMILY!r} is unrestricted: make it nonOverlapping "
@@ -150,21 +125,14 @@ def regions(prim: Usd.Prim):
                                  f"subsets", where))
             continue
         faces = np.asarray(subset.GetIndicesAttr().Get() or [], dtype=np.int64)
-        outside = (faces < 0) | (faces >= n_faces)
-        if outside.any():
-            found.append((ERROR, f"region {name!r} has {int(outside.sum())} face indices outside "
-                                 f"0..{n_faces - 1} (first: {int(faces[outside][0])})", where))
-        seen += np.bincount(np.unique(faces[~outside]), minlength=n_faces)
+        seen += np.bincount(np.unique(faces[(faces >= 0) & (faces < n_faces)]), minlength=n_faces)
         if not subset.GetPrim().HasAPI(tokens.REGION_API):
             found.append((WARNING, f"region {name!r} has no {tokens.REGION_API}: it is ignored", where))
             continue
         attr = subset.GetPrim().GetAttribute(tokens.REGION_DENSITY)
-        density = attr.Get() if attr else None
-        if density is None:
-            found.append((ERROR, f"region {name!r} has no {tokens.REGION_DENSITY}", where))
-        elif not np.isfinite(density) or density < 0:
-            found.append((ERROR, f"region {name!r} has {tokens.REGION_DENSITY} {density:g}; "
-                                 f"it must be >= 0 hairs/mm²", where))
+        if (attr.Get() if attr else None) is None:
+            found.append((WARNING, f"region {name!r} has no {tokens.REGION_DENSITY}: its faces use the "
+                                   f"mesh's density", where))
     shared = np.flatnonzero(seen > 1)
     if shared.size:
         found.append((WARNING if family_type == UsdGeom.Tokens.unrestricted else ERROR,
@@ -175,25 +143,22 @@ def regions(prim: Usd.Prim):
 
 def hair_types(prim: Usd.Prim):
     """``usdHairField:HairTypes`` (its rule: ``CHECKS['HairTypes']`` in the package)."""
-    overrides = read_hair_types(prim)
+    problems = []
+    overrides = read_hair_types(prim, problems=problems)
     if not overrides:
         return []
-    try:
-        preset = read_params(prim).preset
-    except HairFieldError:
-        preset = None  # FieldSettings reports why
-    found = []
+    found = _errors(problems, prim)
+    preset = read_setting(prim, "preset", problems=[])   # None when bad: FieldSettings reports why
+    if preset is None:
+        return found
     for name, values in overrides.items():
-        fraction = values.get("fraction")
-        if fraction is not None and not 0.0 <= fraction <= 1.0:
-            found.append((ERROR, f"{tokens.hair_type_attr(name, 'fraction')} is {fraction:g}; "
-                                 f"a fraction lies in 0..1"))
-        elif preset in PRESETS:
-            try:
-                resolve_types(preset, {name: values})
-            except HairFieldError as exc:
-                found.append((ERROR, exc.problem))
-    if found or preset not in PRESETS:
+        if any(p.problem.startswith(tokens.hair_type_attr(name, "")) for p in problems):
+            continue   # reported above; what is left of the type would give misleading findings
+        try:
+            resolve_types(preset, {name: values})
+        except HairFieldError as exc:
+            found.append((ERROR, exc.problem))
+    if found:
         return found
     try:
         types = resolve_types(preset, overrides)
@@ -201,8 +166,8 @@ def hair_types(prim: Usd.Prim):
         return [(ERROR, exc.problem)]
     total = sum(t.fraction for t in types if not t.regions)
     if total > 1.0 + 1e-6:
-        found.append((WARNING, f"the fractions of preset {preset!r} with the HairTypeAPI overrides sum to "
-                               f"{total:.4g} > 1; they are normalised"))
+        found.append((WARNING, f"the fractions of preset {preset!r} with the {tokens.HAIR_TYPE_API} "
+                               f"overrides sum to {total:.4g} > 1; they are normalised"))
     return found
 
 
@@ -251,22 +216,7 @@ def hair_budget(prim: Usd.Prim):
     return []
 
 
-# Readers shared by the checks ------------------------------------------------------------------------
-
-def _mesh_arrays(prim: Usd.Prim, *, check_points: bool = True):
-    """(time, points (n, 3), faceVertexCounts (F,), faceVertexIndices (K,)) at the rest time the
-    pipeline uses (the first time sample of points, else the default time)."""
-    mesh = UsdGeom.Mesh(prim)
-    samples = mesh.GetPointsAttr().GetTimeSamples()
-    time = Usd.TimeCode(samples[0]) if samples else Usd.TimeCode.Default()
-    if check_points:
-        points = read_points(prim, time)
-    else:
-        points = np.asarray(mesh.GetPointsAttr().Get(time) or [], dtype=np.float64).reshape(-1, 3)
-    counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get(time) or [], dtype=np.int64)
-    indices = np.asarray(mesh.GetFaceVertexIndicesAttr().Get(time) or [], dtype=np.int64)
-    return time, points, counts, indices
-
+# The pipeline's reading -------------------------------------------------------------------------
 
 def _mesh_input(prim: Usd.Prim):
     """The pipeline's reading of the mesh, or None where it fails (another validator reports why)."""

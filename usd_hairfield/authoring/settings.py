@@ -1,0 +1,64 @@
+"""``apply_hair_field``: HairFieldAPI on a mesh and its settings, each checked against its rule."""
+
+from __future__ import annotations
+
+import numpy as np
+from pxr import Sdf, Usd, UsdGeom
+
+from ..errors import InputError
+from ..schema import rules, tokens
+from .prims import checked_mesh, where, with_hair_field, write_primvar
+
+
+def apply_hair_field(mesh_prim: Usd.Prim, *, preset: str | None = None, count: int | None = None,
+                     seed: int | None = None, edge_weight: float | None = None,
+                     lift_angle: float | None = None, length_scale: float | None = None,
+                     region_blend: float | None = None, bake_direction_map: bool | None = None,
+                     direction_map_resolution: int | None = None, density: float | None = None,
+                     density_map: str | None = None) -> Usd.Prim:
+    """Apply ``HairFieldAPI`` to a mesh and author the settings that are given (None = leave as is).
+
+    Parameters
+    ----------
+    mesh_prim : a ``Mesh`` prim.
+    preset : one of the schema's ``hairfield:preset`` tokens (``mouse``, ``grass``).
+    count : total number of hairs, 0 = density × area.
+    seed : 32-bit seed of all randomness.
+    edge_weight : default weight W of edge constraints (dimensionless, >= 0).
+    lift_angle : angle between skin and the first segment of a hair, degrees in (0, 90].
+    length_scale : factor on every hair length (> 0).
+    region_blend : width of density blending across region borders, scene units (>= 0).
+    bake_direction_map, direction_map_resolution : bake the direction map, its size in texels.
+    density : hairs/mm², authored as a constant ``primvars:hairfield:density``.
+    density_map : asset path of a painted density map.
+
+    Returns
+    -------
+    The prim.
+
+    Raises
+    ------
+    InputError
+        The prim is not a Mesh, or a value breaks its rule (``schema.rules.FIELD_SETTINGS``);
+        nothing is authored then.
+    """
+    prim = mesh_prim
+    checked_mesh(prim)
+    given = dict(preset=preset, count=count, seed=seed, edge_weight=edge_weight, lift_angle=lift_angle,
+                 length_scale=length_scale, region_blend=region_blend,
+                 bake_direction_map=bake_direction_map, direction_map_resolution=direction_map_resolution)
+    values = {rules.FIELD_SETTINGS[key].name: rules.FIELD_SETTINGS[key].check(value, prim=where(prim))
+              for key, value in given.items() if value is not None}
+    if density is not None:
+        density = rules.DENSITY.check(density, prim=where(prim))
+    if density_map is not None:
+        if not (isinstance(density_map, str) and density_map):
+            raise InputError(f"{tokens.DENSITY_MAP} must be a non-empty asset path, not {density_map!r}",
+                             prim=where(prim))
+        values[tokens.DENSITY_MAP] = Sdf.AssetPath(density_map)
+    with_hair_field(prim)
+    for name, value in values.items():
+        prim.GetAttribute(name).Set(value)
+    if density is not None:
+        write_primvar(prim, tokens.DENSITY_PRIMVAR, np.array([density]), UsdGeom.Tokens.constant)
+    return prim
