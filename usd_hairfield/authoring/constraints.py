@@ -24,14 +24,7 @@ from ..mesh.constraints import edge_constraints
 from ..mesh.read import read_mesh_input
 from ..mesh.topology import half_edges, lookup_keys
 from ..schema import rules, tokens
-from .prims import topology, where, with_hair_field, write_primvar
-
-
-def _finite(rule: rules.PrimvarRule, values: np.ndarray, at: str) -> None:
-    """Refuse non-finite values with the words of the primvar's rule."""
-    bad = ~np.isfinite(values)
-    if bad.any():
-        raise ConstraintError(rule.non_finite_problem(int(bad.sum()), int(np.argmax(bad))), prim=at)
+from .prims import check_values, topology, where, with_hair_field, write_primvar
 
 
 def _dense(prim: Usd.Prim, name: str, values, size: int, what: str) -> np.ndarray:
@@ -52,8 +45,7 @@ def _dense(prim: Usd.Prim, name: str, values, size: int, what: str) -> np.ndarra
         problem = rule.size_problem(len(dense), rule.interpolations[0], size)
         if problem:
             raise ConstraintError(problem, prim=at)
-    _finite(rule, dense, at)
-    return dense
+    return check_values(name, dense, at)
 
 
 def set_vertex_constraints(mesh_prim: Usd.Prim, strengths) -> None:
@@ -96,8 +88,7 @@ def _edge_items(edges, at: str) -> tuple[np.ndarray, np.ndarray]:
         values = np.array([value for _, value in items], dtype=np.float64).reshape(len(items))
     except (TypeError, ValueError) as exc:
         raise ConstraintError(f"edge constraints must be ((a, b), value) items: {exc}", prim=at) from None
-    _finite(rules.PRIMVARS[tokens.EDGE_CONSTRAINT], values, at)
-    return pairs, values
+    return pairs, check_values(tokens.EDGE_CONSTRAINT, values, at)
 
 
 def _edge_weights(weights, n_edges: int, at: str) -> np.ndarray | None:
@@ -106,15 +97,9 @@ def _edge_weights(weights, n_edges: int, at: str) -> np.ndarray | None:
         return None
     weights = np.asarray(weights, dtype=np.float64)
     weights = np.broadcast_to(weights, (n_edges,)) if weights.ndim == 0 else weights.ravel()
-    rule = rules.PRIMVARS[tokens.EDGE_WEIGHT_PRIMVAR]
     if len(weights) != n_edges:
         raise ConstraintError(f"{len(weights)} edge weights given for {n_edges} edges", prim=at)
-    _finite(rule, weights, at)
-    negative = weights < 0
-    if negative.any():
-        raise ConstraintError(rule.negative_problem(int(negative.sum()), float(weights[negative].min())),
-                              prim=at)
-    return weights
+    return check_values(tokens.EDGE_WEIGHT_PRIMVAR, weights, at)
 
 
 def set_edge_constraints(mesh_prim: Usd.Prim, edges, weights=None) -> None:

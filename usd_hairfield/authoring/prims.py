@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom, Vt
 
-from ..errors import InputError
+from ..errors import ConstraintError, InputError
 from ..mesh.read import read_rest_pose
 from ..mesh.topology import TriMesh, build_trimesh
-from ..schema import tokens
+from ..schema import rules, tokens
 
 
 def where(prim: Usd.Prim) -> str | None:
@@ -51,3 +51,17 @@ def write_primvar(prim: Usd.Prim, name: str, values: np.ndarray, interpolation: 
     primvar.Set(Vt.FloatArray.FromNumpy(np.ascontiguousarray(values, dtype=np.float32)))
     if primvar.IsIndexed():
         primvar.BlockIndices()
+
+
+def check_values(name: str, values: np.ndarray, at: str | None) -> np.ndarray:
+    """Refuse non-finite values, and negative ones where primvar ``name`` forbids them, with the
+    words of its rule (``schema.rules.PRIMVARS``); returns the values."""
+    rule = rules.PRIMVARS[name]
+    bad = ~np.isfinite(values)
+    if bad.any():
+        raise ConstraintError(rule.non_finite_problem(int(bad.sum()), int(np.argmax(bad))), prim=at)
+    negative = values < 0
+    if rule.negative and negative.any():
+        raise ConstraintError(rule.negative_problem(int(negative.sum()), float(values[negative].min())),
+                              prim=at)
+    return values

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom
 
-from ..errors import InputError
+from ..errors import ConstraintError, InputError
 from ..schema import rules, tokens
-from .prims import checked_mesh, where, with_hair_field, write_primvar
+from .prims import check_values, checked_mesh, where, with_hair_field, write_primvar
 
 
 def apply_hair_field(mesh_prim: Usd.Prim, *, preset: str | None = None, count: int | None = None,
@@ -23,7 +23,7 @@ def apply_hair_field(mesh_prim: Usd.Prim, *, preset: str | None = None, count: i
     mesh_prim : a ``Mesh`` prim.
     preset : one of the schema's ``hairfield:preset`` tokens (``mouse``, ``grass``).
     count : total number of hairs, 0 = density × area.
-    seed : 32-bit seed of all randomness.
+    seed : seed of all randomness, in 0..2147483647.
     edge_weight : default weight W of edge constraints (dimensionless, >= 0).
     lift_angle : angle between skin and the first segment of a hair, degrees in (0, 90].
     length_scale : factor on every hair length (> 0).
@@ -50,7 +50,12 @@ def apply_hair_field(mesh_prim: Usd.Prim, *, preset: str | None = None, count: i
     values = {rules.FIELD_SETTINGS[key].name: rules.FIELD_SETTINGS[key].check(value, prim=where(prim))
               for key, value in given.items() if value is not None}
     if density is not None:
-        density = rules.DENSITY.check(density, prim=where(prim))
+        try:
+            density = np.array([float(density)])
+        except (TypeError, ValueError):
+            raise ConstraintError(f"{tokens.DENSITY_PRIMVAR} must be a number of hairs/mm², not "
+                                  f"{density!r}", prim=where(prim)) from None
+        check_values(tokens.DENSITY_PRIMVAR, density, where(prim))
     if density_map is not None:
         if not (isinstance(density_map, str) and density_map):
             raise InputError(f"{tokens.DENSITY_MAP} must be a non-empty asset path, not {density_map!r}",
@@ -60,5 +65,5 @@ def apply_hair_field(mesh_prim: Usd.Prim, *, preset: str | None = None, count: i
     for name, value in values.items():
         prim.GetAttribute(name).Set(value)
     if density is not None:
-        write_primvar(prim, tokens.DENSITY_PRIMVAR, np.array([density]), UsdGeom.Tokens.constant)
+        write_primvar(prim, tokens.DENSITY_PRIMVAR, density, UsdGeom.Tokens.constant)
     return prim

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from ..errors import ConstraintError, HairFieldError
 from . import tokens
 
-INT32_MIN, INT32_MAX = -2**31, 2**31 - 1
+INT32_MAX = 2**31 - 1
 #: The most bends a hair may have: every bend adds a piece of at least one segment, and the memory
 #: budget (``groom.budget``) counts curve points per hair, so the count is kept bounded.
 MAX_BENDS = 12
@@ -183,7 +183,8 @@ def _positive(name, key, unit=""):
 FIELD_SETTINGS = {rule.key: rule for rule in (
     Rule(tokens.PRESET, "preset", "token", allowed=tokens.PRESET_TOKENS),
     Rule(tokens.COUNT, "count", "int", low=0, high=INT32_MAX),
-    Rule(tokens.SEED, "seed", "int", low=INT32_MIN, high=INT32_MAX),
+    # numpy's SeedSequence, which the groom stage seeds from it, takes no negative seed.
+    Rule(tokens.SEED, "seed", "int", low=0, high=INT32_MAX),
     _non_negative(tokens.EDGE_WEIGHT, "edge_weight"),
     # 0° would lay the first segment flat on the skin (no hair stands), beyond 90° it leans backwards.
     Rule(tokens.LIFT_ANGLE, "lift_angle", "float", low=0.0, high=90.0, low_open=True, unit="degrees"),
@@ -194,8 +195,6 @@ FIELD_SETTINGS = {rule.key: rule for rule in (
          high=MAX_MAP_RESOLUTION, unit="texels"),
 )}
 
-#: The mesh's density (a constant ``primvars:hairfield:density`` when authored as one number).
-DENSITY = _non_negative(tokens.DENSITY_PRIMVAR, "density", "hairs/mm²")
 #: ``hairfield:density`` of a HairFieldRegionAPI subset.
 REGION_DENSITY = _non_negative(tokens.REGION_DENSITY, "density", "hairs/mm²")
 

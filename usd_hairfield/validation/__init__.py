@@ -23,17 +23,24 @@ from pxr import Sdf, Usd, UsdValidation
 
 from ..errors import HairFieldError
 from ..io.layers import open_stage
-from ..schema import tokens
+from ..schema import rules, tokens
 
 ERROR = "error"
 WARNING = "warning"
 
 #: Our checks: name (the validator is ``usdHairField:<name>``) → (runs only on Mesh prims with
 #: HairFieldAPI, the rule as the registry documents it). The code is in :mod:`.checks`.
+def _stated(table) -> str:
+    """The rules of a table of ``schema.rules`` as the registry documents them."""
+    return "; ".join(f"{rule.name.rsplit(':', 1)[-1]}: {rule.expect}" for rule in table.values()
+                     if rule.kind in ("int", "float", "token"))
+
+
 CHECKS = {
     "SchemaPlacement": (False,
-        "HairFieldAPI and HairTypeAPI apply to Mesh prims only, HairFieldRegionAPI to GeomSubsets "
-        "of family hairfield:regions under a Mesh with HairFieldAPI."),
+        f"{tokens.HAIR_FIELD_API} and {tokens.HAIR_TYPE_API} apply to Mesh prims only, "
+        f"{tokens.REGION_API} to GeomSubsets of family {tokens.REGION_FAMILY} under a Mesh with "
+        f"{tokens.HAIR_FIELD_API}."),
     "MeshTopology": (True,
         "The groomed mesh has finite points and a usable topology (face counts and indices "
         "consistent, at least one face, no non-manifold edge)."),
@@ -42,26 +49,25 @@ CHECKS = {
         "on this mesh (indexed primvars flattened), finite values, and no negative densities or "
         "weights."),
     "FieldSettings": (True,
-        "The HairFieldAPI settings keep their rules (count >= 0, liftAngle in (0, 90] degrees, "
-        "lengthScale > 0, regionBlend >= 0, edgeWeight >= 0, directionMapResolution in 1..32768, "
-        "metersPerUnit > 0), the preset is known, and a mesh baking a direction map has primvars:st."),
+        f"The {tokens.HAIR_FIELD_API} settings keep their rules ({_stated(rules.FIELD_SETTINGS)}), "
+        f"metersPerUnit > 0, and a mesh baking a direction map has {tokens.ST}."),
     "Regions": (True,
-        "Region subsets (family hairfield:regions) are face subsets with face indices in range, a "
-        "density >= 0 and HairFieldRegionAPI, in a partition or nonOverlapping family (an unrestricted "
-        "family, and its overlaps, and a region without density are warnings)."),
+        f"Region subsets (family {tokens.REGION_FAMILY}) are face subsets with face indices in range, "
+        f"{tokens.REGION_DENSITY} {rules.REGION_DENSITY.expect} and {tokens.REGION_API}, in a "
+        f"partition or nonOverlapping family (an unrestricted family, and its overlaps, and a region "
+        f"without density are warnings)."),
     "HairTypes": (True,
-        "HairTypeAPI instances keep the rules of their fields (fractions >= 0, positive lengths and "
-        "diameters, bends and bendsMax in 0..12, bendAngle in 0..150 degrees, tipTaper in 0..1, "
-        "droop >= 0) and have only known fields; a new type sets lengthMean and diameterMean; the "
-        "fractions of the preset with its overrides sum to at most 1 (above: a warning, they are "
-        "normalised)."),
+        f"{tokens.HAIR_TYPE_API} instances keep the rules of their fields ({_stated(rules.HAIR_TYPE)}) "
+        f"and have only known fields; a new type sets {tokens.TYPE_LENGTH_MEAN} and "
+        f"{tokens.TYPE_DIAMETER_MEAN}; the fractions of the preset with its overrides sum to at most "
+        f"1 (above: a warning, they are normalised)."),
     "Coverage": (True,
         "The mesh, and each of its connected components, carries at least one constraint; where "
         "none does, the field falls back to the stage's down direction along the surface (a "
         "warning)."),
     "HairBudget": (True,
-        "The number of hairs (hairfield:count, or density × area in mm² through the stage's "
-        "metersPerUnit) fits the groom stage's memory budget."),
+        f"The number of hairs ({tokens.COUNT}, or density × area in mm² through the stage's "
+        f"metersPerUnit) fits the groom stage's memory budget."),
 }
 
 #: USD validators ``validate()`` leaves out: rules for ``.usdz`` packages (an asset being published
