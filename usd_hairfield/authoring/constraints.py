@@ -27,9 +27,12 @@ from ..schema import rules, tokens
 from .prims import check_values, topology, where, with_hair_field, write_primvar
 
 
-def _dense(prim: Usd.Prim, name: str, values, size: int, what: str) -> np.ndarray:
-    """A ``{index: value}`` mapping or a full array as a checked (size,) float64 array of primvar ``name``."""
+def _set_dense(prim: Usd.Prim, name: str, values) -> None:
+    """Author a vertex or face constraint given as ``{index: value}`` or a full array, checked."""
     rule, at = rules.PRIMVARS[name], where(prim)
+    domain = rule.interpolations[0]
+    what = "point" if domain == UsdGeom.Tokens.vertex else "face"
+    size = topology(prim).primvar_sizes[domain]
     if isinstance(values, Mapping):
         try:
             index = np.fromiter((operator.index(k) for k in values), dtype=np.int64, count=len(values))
@@ -42,10 +45,10 @@ def _dense(prim: Usd.Prim, name: str, values, size: int, what: str) -> np.ndarra
         dense[index] = given
     else:
         dense = np.asarray(values, dtype=np.float64).ravel()
-        problem = rule.size_problem(len(dense), rule.interpolations[0], size)
+        problem = rule.size_problem(len(dense), domain, size)
         if problem:
             raise ConstraintError(problem, prim=at)
-    return check_values(name, dense, at)
+    write_primvar(with_hair_field(prim), name, check_values(name, dense, at), domain)
 
 
 def set_vertex_constraints(mesh_prim: Usd.Prim, strengths) -> None:
@@ -55,8 +58,7 @@ def set_vertex_constraints(mesh_prim: Usd.Prim, strengths) -> None:
     ----------
     strengths : ``{point_index: strength}`` (other points 0) or an (n,) array, n = number of points.
     """
-    values = _dense(mesh_prim, tokens.VERTEX_CONSTRAINT, strengths, topology(mesh_prim).n_points, "point")
-    write_primvar(with_hair_field(mesh_prim), tokens.VERTEX_CONSTRAINT, values, UsdGeom.Tokens.vertex)
+    _set_dense(mesh_prim, tokens.VERTEX_CONSTRAINT, strengths)
 
 
 def get_vertex_constraints(mesh_prim: Usd.Prim) -> np.ndarray:
@@ -71,8 +73,7 @@ def set_face_constraints(mesh_prim: Usd.Prim, strengths) -> None:
     ----------
     strengths : ``{face_index: strength}`` (other faces 0) or an (F,) array, F = number of faces.
     """
-    values = _dense(mesh_prim, tokens.FACE_CONSTRAINT, strengths, topology(mesh_prim).n_faces, "face")
-    write_primvar(with_hair_field(mesh_prim), tokens.FACE_CONSTRAINT, values, UsdGeom.Tokens.uniform)
+    _set_dense(mesh_prim, tokens.FACE_CONSTRAINT, strengths)
 
 
 def get_face_constraints(mesh_prim: Usd.Prim) -> np.ndarray:
