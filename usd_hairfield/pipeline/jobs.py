@@ -15,10 +15,10 @@ from pxr import Gf, Usd, UsdGeom
 
 from ..errors import HairFieldError
 from ..field import FieldConstraints, TangentField, solve_field
+from ..field.constraints import field_constraints
 from ..groom.coat import CoatPlan, plan_coat
 from ..groom.request import CoatRequest, coat_request
 from ..io.density_map import painted_density_scale
-from ..mesh.constraints import field_constraints
 from ..mesh.geometry import normalize_rows
 from ..mesh.read import MeshInput, find_groomed_meshes, read_mesh_input
 from ..schema import tokens
