@@ -84,6 +84,7 @@ def test_registry_knows_the_three_types(registry):
     (tokens.LIFT_ANGLE, "float", 20.0, None),
     (tokens.LENGTH_SCALE, "float", 1.0, None),
     (tokens.REGION_BLEND, "float", 0.0, None),
+    (tokens.ROOT_PATTERN, "token", "blueNoise", None),
     (tokens.BAKE_DIRECTION_MAP, "bool", False, None),
     (tokens.DIRECTION_MAP_RESOLUTION, "int", 1024, None),
     (tokens.DENSITY_MAP, "asset", None, None),
@@ -107,7 +108,7 @@ def test_hair_field_api_preset_tokens_and_output_relationship(registry):
     assert {"mouse", "grass"} <= set(definition.GetAttributeDefinition(tokens.PRESET)
                                      .GetMetadata("allowedTokens"))
     assert definition.GetRelationshipDefinition(tokens.OUTPUT)
-    assert len(definition.GetPropertyNames()) == 17
+    assert len(definition.GetPropertyNames()) == 18
 
 
 def test_region_and_hair_type_properties(registry, stage):

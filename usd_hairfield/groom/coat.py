@@ -17,6 +17,7 @@ from ..mesh.geometry import normalize_rows, project_to_tangent, row_norms, verte
 from ..mesh.topology import TriMesh
 from .budget import check_budget, estimate_hairs
 from .density import density_field
+from .follicles import follicle_roots
 from .presets import HairType, resolve_types, straight_type
 from .request import CoatRequest, check_request
 from .roots import blue_noise_roots, white_noise_roots
@@ -132,11 +133,17 @@ def plan_coat(mesh: TriMesh, field: TangentField | None, request: CoatRequest) -
 
     roots_seed, probe_seed, type_seed, salt_seed = np.random.SeedSequence(int(request.seed)).spawn(4)
     density = density_field(mesh, request, np.random.default_rng(probe_seed))
-    sample = white_noise_roots if request.method == "wind" else blue_noise_roots
-    tri, bary = sample(density, n, np.random.default_rng(roots_seed))
-    region_id = density.tri_region[tri]
-    type_id = allocate_types(types, region_id, tuple(r.name for r in request.regions),
-                             np.random.default_rng(type_seed))
+    region_names = tuple(r.name for r in request.regions)
+    if request.method == "field" and request.root_pattern == "follicles":
+        # Follicles come in waves, one type per wave: placement assigns the types.
+        tri, bary, type_id = follicle_roots(density, types, n, region_names,
+                                            np.random.default_rng(roots_seed))
+        region_id = density.tri_region[tri]
+    else:
+        sample = white_noise_roots if request.method == "wind" else blue_noise_roots
+        tri, bary = sample(density, n, np.random.default_rng(roots_seed))
+        region_id = density.tri_region[tri]
+        type_id = allocate_types(types, region_id, region_names, np.random.default_rng(type_seed))
     n_regions = len(request.regions)
     region_area = np.bincount(np.where(density.tri_region >= 0, density.tri_region, n_regions),
                               weights=density.area_mm2, minlength=n_regions + 1)
@@ -185,7 +192,8 @@ def grow_chunk(mesh: TriMesh, field: TangentField | None, plan: CoatPlan, start:
         normal = np.asarray(field.normals(mesh, tri, bary), dtype=np.float64)
         direction = np.asarray(field.directions(mesh, tri, bary, normals=normal), dtype=np.float64)
     type_id = plan.type_id[start:stop]
-    table = TypeTable.of(plan.types, request.mm_per_unit, request.length_scale)
+    table = TypeTable.of(plan.types, request.mm_per_unit, request.length_scale,
+                         one_size=request.method == "field" and request.root_pattern == "follicles")
     points, counts, widths = grow_shapes(root, direction, normal, type_id,
                                          np.arange(start, stop, dtype=np.int64), plan.salt, table,
                                          np.radians(request.lift_angle))

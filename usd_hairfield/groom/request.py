@@ -22,6 +22,7 @@ log = logging.getLogger("usd_hairfield")
 
 INTERPOLATIONS = ("constant", "uniform", "vertex", "faceVarying")
 METHODS = ("field", "wind")
+ROOT_PATTERNS = ("blueNoise", "follicles")
 
 
 @dataclass(frozen=True, eq=False)
@@ -75,6 +76,8 @@ class CoatRequest:
     wind_direction : mesh-local direction of the wind for ``method="wind"``.
     density_scale : (m, 3) factor on the density at every triangle corner (a painted density map
         sampled at the corners' UVs), None = 1 everywhere.
+    root_pattern : ``blueNoise`` or ``follicles`` (reaction–diffusion spacing in developmental
+        waves, :mod:`.follicles`); the wind control always has white-noise roots.
     max_hairs : refuse coats with more hairs than this (``--max-hairs``), None = no limit.
     memory_budget : refuse coats whose estimated memory exceeds this many bytes.
     """
@@ -93,6 +96,7 @@ class CoatRequest:
     wind_direction: tuple = (0.0, 0.0, -1.0)
     density_scale: np.ndarray | None = None
     max_hairs: int | None = None
+    root_pattern: str = "blueNoise"
     memory_budget: int = 4 << 30
 
 
@@ -100,6 +104,9 @@ def check_request(request: CoatRequest) -> None:
     """Raise :class:`~usd_hairfield.errors.InputError` for values no coat can be grown from."""
     if request.method not in METHODS:
         raise InputError(f"unknown method {request.method!r} (expected one of {', '.join(METHODS)})")
+    if request.root_pattern not in ROOT_PATTERNS:
+        raise InputError(f"unknown hairfield:rootPattern {request.root_pattern!r} "
+                         f"(expected one of {', '.join(ROOT_PATTERNS)})")
     if int(request.count) < 0:
         raise InputError(f"hairfield:count is negative ({request.count})")
     if not 0.0 < float(request.lift_angle) <= 90.0:
@@ -131,4 +138,5 @@ def coat_request(source: "MeshInput", *, method: str, max_hairs: int | None,
         region_blend=source.params.region_blend, mm_per_unit=source.meters_per_unit * 1000.0,
         regions=tuple(Region(r.name, r.faces, r.density) for r in source.regions),
         density=density, density_scale=density_scale, hair_types=source.hair_types, method=method,
-        wind_direction=tuple(float(x) for x in wind_direction), max_hairs=max_hairs)
+        wind_direction=tuple(float(x) for x in wind_direction), max_hairs=max_hairs,
+        root_pattern=source.params.root_pattern)

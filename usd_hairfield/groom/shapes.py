@@ -36,7 +36,10 @@ MIN_SEGMENTS = 4
 class TypeTable:
     """Per-type shape parameters as arrays (one entry per type), in scene units and radians.
 
-    ``tip_taper`` is the fraction of the diameter the tip loses (1 − ``tipTaper``).
+    ``tip_taper`` is the fraction of the diameter the tip loses (1 − ``tipTaper``). ``one_size``:
+    one size draw per hair (its follicle's size) sets both its length and its diameter, each within
+    its type's distribution, so a larger follicle grows a longer, thicker hair [S07 in
+    :mod:`.presets`]; otherwise the two are drawn independently.
     """
 
     length_mean: np.ndarray
@@ -49,9 +52,11 @@ class TypeTable:
     tip_taper: np.ndarray
     droop: np.ndarray
     min_width: float
+    one_size: bool = False
 
     @classmethod
-    def of(cls, types: tuple[HairType, ...], mm_per_unit: float, length_scale: float) -> "TypeTable":
+    def of(cls, types: tuple[HairType, ...], mm_per_unit: float, length_scale: float,
+           one_size: bool = False) -> "TypeTable":
         """Convert mm and µm to scene units and degrees to radians."""
         col = {attr: np.array([getattr(t, attr) for t in types], dtype=np.float64)
                for attr in ("length_mean", "length_std", "diameter_mean", "diameter_std", "bends",
@@ -62,7 +67,7 @@ class TypeTable:
                    col["diameter_mean"] * diameter, col["diameter_std"] * diameter,
                    col["bends"].astype(np.int64), col["bends_max"].astype(np.int64),
                    np.radians(col["bend_angle"]), 1.0 - col["tip_fraction"], np.radians(col["droop"]),
-                   MIN_WIDTH_UM * diameter)
+                   MIN_WIDTH_UM * diameter, one_size)
 
 
 def segments_per_piece(pieces: np.ndarray) -> np.ndarray:
@@ -144,7 +149,8 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
     """
     h = len(root)
     length = _size(table.length_mean[type_id], table.length_std[type_id], salt, hair, 0)
-    diameter = _size(table.diameter_mean[type_id], table.diameter_std[type_id], salt, hair, 2)
+    diameter = _size(table.diameter_mean[type_id], table.diameter_std[type_id], salt, hair,
+                     0 if table.one_size else 2)
     spread = table.bends_max[type_id] - table.bends[type_id] + 1
     bends = table.bends[type_id] + np.minimum((hair_uniforms(salt, hair, 4) * spread).astype(np.int64),
                                               spread - 1)

@@ -23,6 +23,7 @@ class HairFieldParams:
     lift_angle : degrees between the skin and the first segment of a hair.
     length_scale : factor on every hair length.
     region_blend : scene units over which region densities blend.
+    root_pattern : how roots are placed, ``blueNoise`` or ``follicles`` (SPEC §14).
     bake_direction_map : bake the direction map for this mesh.
     direction_map_resolution : texels along each side of the map.
     """
@@ -34,5 +35,6 @@ class HairFieldParams:
     lift_angle: float = DEFAULT_LIFT_ANGLE
     length_scale: float = 1.0
     region_blend: float = 0.0
+    root_pattern: str = "blueNoise"
     bake_direction_map: bool = False
     direction_map_resolution: int = DEFAULT_MAP_RESOLUTION

@@ -212,10 +212,11 @@ def read_params(prim: Usd.Prim) -> HairFieldParams:
         lift_angle=value(tokens.LIFT_ANGLE, defaults.lift_angle, float),
         length_scale=value(tokens.LENGTH_SCALE, defaults.length_scale, float),
         region_blend=value(tokens.REGION_BLEND, defaults.region_blend, float),
+        root_pattern=value(tokens.ROOT_PATTERN, defaults.root_pattern, str),
         bake_direction_map=value(tokens.BAKE_DIRECTION_MAP, defaults.bake_direction_map, bool),
         direction_map_resolution=value(tokens.DIRECTION_MAP_RESOLUTION,
                                        defaults.direction_map_resolution, int))
-    # count, liftAngle, lengthScale and regionBlend are checked by the groom stage, which uses them.
+    # count, liftAngle, lengthScale, regionBlend and rootPattern are checked by the groom stage, which uses them.
     problems = []
     if not np.isfinite(params.edge_weight) or params.edge_weight < 0:
         problems.append(f"{tokens.EDGE_WEIGHT} must be >= 0 (got {params.edge_weight:g})")

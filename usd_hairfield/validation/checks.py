@@ -113,7 +113,8 @@ def field_settings(prim: Usd.Prim):
         return [(ERROR, part) for part in exc.problem.split("; ")]
     mm_per_unit = UsdGeom.GetStageMetersPerUnit(prim.GetStage()) * 1000.0
     settings = dict(count=params.count, lift_angle=params.lift_angle, length_scale=params.length_scale,
-                    region_blend=params.region_blend, mm_per_unit=mm_per_unit)
+                    region_blend=params.region_blend, mm_per_unit=mm_per_unit,
+                    root_pattern=params.root_pattern)
     for key, value in settings.items():
         # One setting at a time against the groom stage's own rules, so that every bad one is listed.
         try:
