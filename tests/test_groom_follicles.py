@@ -143,3 +143,18 @@ def test_the_spacing_law_comes_from_the_reaction_diffusion_patch():
     assert mean == pytest.approx(follicles.RD_NN_MEAN, abs=0.02)
     assert cv < 0.1                                   # spots, evenly spaced: no clumps, no gaps
     assert follicles.INHIBITION < follicles.RD_NN_MIN
+
+
+def test_validation_reports_an_unknown_root_pattern():
+    from pathlib import Path
+
+    from pxr import Sdf, Usd
+
+    from usd_hairfield.schema import tokens
+    from usd_hairfield.validation.checks import field_settings
+
+    stage = Usd.Stage.Open(str(Path(__file__).parents[1] / "examples" / "paper" / "kappa0_plane.usda"))
+    prim = next(p for p in stage.Traverse() if p.GetTypeName() == "Mesh")
+    assert field_settings(prim) == []
+    prim.CreateAttribute(tokens.ROOT_PATTERN, Sdf.ValueTypeNames.Token).Set("hexagons")
+    assert any("rootPattern" in message for _, message in field_settings(prim))
