@@ -77,6 +77,8 @@ class CoatRequest:
     wind_direction : mesh-local direction of the wind for ``method="wind"``.
     density_scale : (m, 3) factor on the density at every triangle corner (a painted density map
         sampled at the corners' UVs), None = 1 everywhere.
+    root_pattern : ``blueNoise`` or ``follicles`` (reaction–diffusion spacing in developmental
+        waves, :mod:`.follicles`); the wind control always has white-noise roots.
     max_hairs : refuse coats with more hairs than this (``--max-hairs``), None = no limit.
     memory_budget : refuse coats whose estimated memory exceeds this many bytes.
     """
@@ -95,6 +97,7 @@ class CoatRequest:
     wind_direction: tuple = (0.0, 0.0, -1.0)
     density_scale: np.ndarray | None = None
     max_hairs: int | None = None
+    root_pattern: str = tokens.ROOT_PATTERN_BLUE_NOISE
     memory_budget: int = 4 << 30
 
 
@@ -102,7 +105,7 @@ def check_request(request: CoatRequest) -> None:
     """Raise :class:`~usd_hairfield.errors.InputError` for values no coat can be grown from."""
     if request.method not in METHODS:
         raise InputError(f"unknown method {request.method!r} (expected one of {', '.join(METHODS)})")
-    for key in ("preset", "count", "lift_angle", "length_scale", "region_blend"):
+    for key in ("preset", "count", "lift_angle", "length_scale", "region_blend", "root_pattern"):
         rules.FIELD_SETTINGS[key].check(getattr(request, key))
     if not (np.isfinite(request.mm_per_unit) and request.mm_per_unit > 0.0):
         raise InputError(f"metersPerUnit must be positive (got {request.mm_per_unit} mm per unit)")
@@ -127,4 +130,5 @@ def coat_request(source: "MeshInput", *, method: str, max_hairs: int | None,
         region_blend=source.params.region_blend, mm_per_unit=source.meters_per_unit * 1000.0,
         regions=tuple(Region(r.name, r.faces, r.density) for r in source.regions),
         density=density, density_scale=density_scale, hair_types=source.hair_types, method=method,
-        wind_direction=tuple(float(x) for x in wind_direction), max_hairs=max_hairs)
+        wind_direction=tuple(float(x) for x in wind_direction), max_hairs=max_hairs,
+        root_pattern=source.params.root_pattern)
