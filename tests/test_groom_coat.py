@@ -5,6 +5,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 from meshes import grid_plane, uv_sphere
+from usd_hairfield.groom.shapes import LAID_SEGMENTS
 from usd_hairfield.groom import (MOUSE_REGION_DENSITY, CoatRequest, Region, grow_chunk, grow_coat,
                                  plan_coat, summarize_coat)
 from usd_hairfield.mesh.geometry import normalize_rows, triangle_areas, vertex_normals
@@ -86,7 +87,11 @@ def test_bend_counts_per_type(mouse):
     hairs = split(coat)
     sharp = np.array([(turns(h) >= 45).sum() for h in hairs])
     soft = np.array([((turns(h) > 15) & (turns(h) < 45)).sum() for h in hairs])
-    assert soft.sum() == 0               # nothing in between: every turn is clearly a bend or not
+    # Nothing in between: every turn is clearly a bend or not — except where a hair lies over the
+    # ends of the body (curvature radius b²/a ≈ 1.2 mm, shorter than any hair) and follows the skin
+    # round them as a streamline (SPEC §9): a few per cent of the hairs.
+    ends = np.array([np.abs(h[:, 0]).max() > 9.5 for h in hairs])
+    assert soft[~ends].sum() == 0 and (soft > 0).mean() < 0.06
     name = np.array(coat.type_names)[coat.type_id]
     assert np.mean(np.isin(sharp[name == "zigzag"], (3, 4))) >= 0.9
     assert set(sharp[name == "zigzag"]) == {3, 4}                 # both counts occur
@@ -137,10 +142,16 @@ def test_roots_on_skin_lift_angle_and_no_diving(mouse):
     seg = coat.points[first + 1].astype(np.float64) - roots
     lift = np.degrees(np.arcsin(np.einsum("ij,ij->i", normalize_rows(seg), n)))
     assert abs(np.median(lift) - request.lift_angle) < 5.0
-    # Heights above the root's tangent plane never go back down towards the skin near the root.
+    # Heights above the root's tangent plane never go back down towards the skin near the root, for
+    # the hairs drawn in their root's frame; the streamlines (SPEC §9: those round the ends of the
+    # body, about a tenth) follow the skin instead, and no point of any hair dives into the body
+    # (the polygonal skin lies within 2 % inside the ellipsoid).
     owner = np.repeat(np.arange(coat.n_hairs), coat.curve_vertex_counts)
     height = np.einsum("ij,ij->i", coat.points - roots[owner], n[owner])
-    assert height.min() > -1e-5
+    laid = coat.curve_vertex_counts > LAID_SEGMENTS
+    assert height[~laid[owner]].min() > -1e-5 and 0 < laid.mean() < 0.2
+    inside = ((coat.points.astype(np.float64) / np.array([10.0, 4.0, 3.5])) ** 2).sum(axis=1)
+    assert inside.min() > 0.97
     # The hair lies towards its field direction.
     tips = first + coat.curve_vertex_counts - 1
     ahead = np.einsum("ij,ij->i", coat.points[tips] - roots, coat.root_direction)

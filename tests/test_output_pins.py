@@ -29,9 +29,9 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "paper"
 
 PINNED_HAIR_LAYERS = {
     "kappa0_plane": "f77b778d995a02ebc7efbd9d37dc0cac61e5f29de8f924aeda7cf7c0de945421",
-    "kappa1_icosphere": "50c948e33424b4164659a5348158ae2e4eaba9b7cbe873c72c5ccca472ee439f",
+    "kappa1_icosphere": "2fc409e5a16dbc506e61294af9682bd3537df987dfdc91f464548614c15d30ba",
     "kappa2_sphere": "81ca28da879967c917764ee340b022e2ab755f17d7e5f1f834398adbfdbe0d21",
-    "kappa3_mouse": "82aa8aac3f209223fa961e63e4a5358c72d8e6ab3c34137fc5abf06f96bf43ce",
+    "kappa3_mouse": "fc3a7b74d18d5d1bd9d008765c92bd62d7b8b96fc6739447d7ac7442839f1e82",
     "regions_maps_guides": "d220c63840516321da9854433142002de7704f7d56600c73fb712dd2c194a742",
 }
 PINNED_DIRECTION_MAP = "2fd2fe7c25af1dc8bc849abe107aa734ae0635b38a4d69089833ed42ff7a2fa4"

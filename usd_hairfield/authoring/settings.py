@@ -13,7 +13,8 @@ from .prims import check_values, checked_mesh, where, with_hair_field, write_pri
 def apply_hair_field(mesh_prim: Usd.Prim, *, preset: str | None = None, count: int | None = None,
                      seed: int | None = None, edge_weight: float | None = None,
                      lift_angle: float | None = None, length_scale: float | None = None,
-                     region_blend: float | None = None, bake_direction_map: bool | None = None,
+                     region_blend: float | None = None, gravity: float | None = None,
+                     bake_direction_map: bool | None = None,
                      direction_map_resolution: int | None = None, root_pattern: str | None = None,
                      density: float | None = None, density_map: str | None = None) -> Usd.Prim:
     """Apply ``HairFieldAPI`` to a mesh and author the settings that are given (None = leave as is).
@@ -28,6 +29,7 @@ def apply_hair_field(mesh_prim: Usd.Prim, *, preset: str | None = None, count: i
     lift_angle : angle between skin and the first segment of a hair, degrees in (0, 90].
     length_scale : factor on every hair length (> 0).
     region_blend : width of density blending across region borders, scene units (>= 0).
+    gravity : how far long hair hangs towards −upAxis, 0 (none) to 1 (it hangs).
     bake_direction_map, direction_map_resolution : bake the direction map, its size in texels.
     root_pattern : how roots are placed, ``blueNoise`` or ``follicles`` (reaction–diffusion waves).
     density : hairs/mm², authored as a constant ``primvars:hairfield:density``.
@@ -46,7 +48,7 @@ def apply_hair_field(mesh_prim: Usd.Prim, *, preset: str | None = None, count: i
     prim = mesh_prim
     checked_mesh(prim)
     given = dict(preset=preset, count=count, seed=seed, edge_weight=edge_weight, lift_angle=lift_angle,
-                 length_scale=length_scale, region_blend=region_blend,
+                 length_scale=length_scale, region_blend=region_blend, gravity=gravity,
                  bake_direction_map=bake_direction_map, direction_map_resolution=direction_map_resolution,
                  root_pattern=root_pattern)
     values = {rules.FIELD_SETTINGS[key].name: rules.FIELD_SETTINGS[key].check(value, prim=where(prim))

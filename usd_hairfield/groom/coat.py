@@ -23,7 +23,9 @@ from .presets import HairType, resolve_types, straight_type
 from .request import CoatRequest, check_request
 from .roots import blue_noise_roots, white_noise_roots
 from .sampling import allocate
-from .shapes import TypeTable, grow_shapes
+from .reach import reach_table
+from .shapes import LAID_SEGMENTS, SIZE_CUT, TypeTable, grow_shapes
+from .streamlines import Skin, walk_moves
 
 
 class FieldSampler(Protocol):
@@ -196,15 +198,32 @@ def grow_chunk(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, start:
     type_id = plan.type_id[start:stop]
     table = TypeTable.of(plan.types, request.mm_per_unit, request.length_scale,
                          one_size=request.method == "field" and request.root_pattern == tokens.ROOT_PATTERN_FOLLICLES)
+    lift = np.radians(request.lift_angle)
+    # The control experiment keeps its straight hairs: the wind does not follow the skin.
+    skin = None if request.method == "wind" else skin_of(mesh, field, plan, tri, bary, root, direction,
+                                                         normal, table, lift)
     points, counts, widths = grow_shapes(root, direction, normal, type_id,
                                          np.arange(start, stop, dtype=np.int64), plan.salt, table,
-                                         np.radians(request.lift_angle))
+                                         lift, skin)
     return Coat(points=points, curve_vertex_counts=counts, widths=widths, type_id=type_id.copy(),
                 type_names=plan.type_names,
                 type_colors=np.array([t.color for t in plan.types], dtype=np.float32),
                 root_triangle=tri.copy(), root_barycentric=bary.copy(),
                 root_direction=direction.astype(np.float32), region_id=plan.region_id[start:stop].copy(),
                 region_names=plan.region_names)
+
+
+def skin_of(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, tri: np.ndarray, bary: np.ndarray,
+            root: np.ndarray, direction: np.ndarray, normal: np.ndarray, table: TypeTable,
+            lift: float) -> Skin:
+    """The :class:`Skin` a chunk's hairs are drawn against; its reach table is the coat's (the
+    longest hair its types can draw, their lowest line: of the types it has) whatever the chunk."""
+    present = np.bincount(plan.type_id, minlength=len(plan.types)) > 0
+    reach = float(np.max((table.length_mean + SIZE_CUT * table.length_std_dev)[present], initial=0.0))
+    rise = lift - 0.5 * float(np.max(np.minimum(table.droop, lift)[present], initial=0.0))
+    down = normalize_rows(np.asarray(plan.request.down, dtype=np.float64)[None])[0]
+    return Skin(mesh, field, tri, bary, root, direction, normal, reach_table(mesh, reach, rise), down,
+                float(plan.request.gravity), walk_moves(mesh, reach / LAID_SEGMENTS))
 
 
 def grow_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -> Coat:

@@ -79,6 +79,8 @@ class CoatRequest:
         sampled at the corners' UVs), None = 1 everywhere.
     root_pattern : ``blueNoise`` or ``follicles`` (reaction–diffusion spacing in developmental
         waves, :mod:`.follicles`); the wind control always has white-noise roots.
+    gravity : 0…1, how far long hair is pulled towards ``down`` (SPEC §9).
+    down : mesh-local unit direction of world −upAxis.
     max_hairs : refuse coats with more hairs than this (``--max-hairs``), None = no limit.
     memory_budget : refuse coats whose estimated memory exceeds this many bytes.
     """
@@ -98,6 +100,8 @@ class CoatRequest:
     density_scale: np.ndarray | None = None
     max_hairs: int | None = None
     root_pattern: str = tokens.ROOT_PATTERN_BLUE_NOISE
+    gravity: float = 0.0
+    down: tuple = (0.0, -1.0, 0.0)
     memory_budget: int = 4 << 30
 
 
@@ -105,7 +109,7 @@ def check_request(request: CoatRequest) -> None:
     """Raise :class:`~usd_hairfield.errors.InputError` for values no coat can be grown from."""
     if request.method not in METHODS:
         raise InputError(f"unknown method {request.method!r} (expected one of {', '.join(METHODS)})")
-    for key in ("preset", "count", "lift_angle", "length_scale", "region_blend", "root_pattern"):
+    for key in ("preset", "count", "lift_angle", "length_scale", "region_blend", "root_pattern", "gravity"):
         rules.FIELD_SETTINGS[key].check(getattr(request, key))
     if not (np.isfinite(request.mm_per_unit) and request.mm_per_unit > 0.0):
         raise InputError(f"metersPerUnit must be positive (got {request.mm_per_unit} mm per unit)")
@@ -115,11 +119,13 @@ def check_request(request: CoatRequest) -> None:
 
 
 def coat_request(source: "MeshInput", *, method: str, max_hairs: int | None,
-                 wind_direction=(0.0, -1.0, 0.0), density_scale: np.ndarray | None = None) -> CoatRequest:
+                 wind_direction=(0.0, -1.0, 0.0), density_scale: np.ndarray | None = None,
+                 down=(0.0, -1.0, 0.0)) -> CoatRequest:
     """The groom stage's request for one mesh read by the mesh stage.
 
     ``density_scale`` is the painted density map sampled at the triangle corners
-    (:func:`usd_hairfield.io.density_map.painted_density_scale`), None where there is none.
+    (:func:`usd_hairfield.io.density_map.painted_density_scale`), None where there is none;
+    ``down`` is world −upAxis in the mesh's local space, where gravity pulls.
     """
     density = None
     if source.density_values is not None:
@@ -131,4 +137,5 @@ def coat_request(source: "MeshInput", *, method: str, max_hairs: int | None,
         regions=tuple(Region(r.name, r.faces, r.density) for r in source.regions),
         density=density, density_scale=density_scale, hair_types=source.hair_types, method=method,
         wind_direction=tuple(float(x) for x in wind_direction), max_hairs=max_hairs,
-        root_pattern=source.params.root_pattern)
+        root_pattern=source.params.root_pattern, gravity=source.params.gravity,
+        down=tuple(float(x) for x in down))

@@ -14,10 +14,14 @@ same in whatever chunk it is grown.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .presets import HairType
+
+if TYPE_CHECKING:
+    from .streamlines import Skin
 
 #: How much a piece's length varies between pieces of one hair (± fraction of the mean).
 PIECE_JITTER = 0.3
@@ -70,9 +74,9 @@ class TypeTable:
                    MIN_WIDTH_UM * diameter, one_size)
 
 
-def segments_per_piece(pieces: np.ndarray) -> np.ndarray:
-    """Segments each piece gets so that a hair has at least ``MIN_SEGMENTS`` segments."""
-    return np.maximum(1, (MIN_SEGMENTS + pieces - 1) // pieces)
+def segments_per_piece(pieces: np.ndarray, least: int = MIN_SEGMENTS) -> np.ndarray:
+    """Segments each piece gets so that a hair has at least ``least`` segments."""
+    return np.maximum(1, (least + pieces - 1) // pieces)
 
 
 def mean_points_per_hair(types: tuple[HairType, ...]) -> float:
@@ -127,7 +131,7 @@ def _size(mean: np.ndarray, std: np.ndarray, salt: int, hair: np.ndarray, stream
 
 
 def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, type_id: np.ndarray,
-                hair: np.ndarray, salt: int, table: TypeTable, lift: float
+                hair: np.ndarray, salt: int, table: TypeTable, lift: float, skin: "Skin | None" = None
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Polylines of hairs.
 
@@ -140,6 +144,9 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
     salt : the plan's random salt.
     table : per-type parameters.
     lift : radians between the skin and the first segment.
+    skin : where given, the hairs it picks are grown over it as streamlines
+        (:class:`.streamlines.Skin`, at least ``LAID_SEGMENTS`` segments each), and the others drawn
+        in their root's frame clear their root's face; without it every hair is drawn in its frame.
 
     Returns
     -------
@@ -147,15 +154,65 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
     counts : (h,) int32 points per hair.
     widths : (P,) float32 diameters in scene units, tapering from root to tip.
     """
-    h = len(root)
     length = _size(table.length_mean[type_id], table.length_std_dev[type_id], salt, hair, 0)
     diameter = _size(table.diameter_mean[type_id], table.diameter_std_dev[type_id], salt, hair,
                      0 if table.one_size else 2)
     spread = table.bends_max[type_id] - table.bends[type_id] + 1
     bends = table.bends[type_id] + np.minimum((hair_uniforms(salt, hair, 4) * spread).astype(np.int64),
                                               spread - 1)
-    pieces = bends + 1
-    per_piece = segments_per_piece(pieces)
+    free = skin.free() if skin is not None else None
+    laid = None if free is None else length > free
+    if laid is None or not laid.any():
+        tilt = skin.tilt(lift - np.minimum(table.droop[type_id], lift)) if skin is not None else None
+        return _drawn(root, direction, normal, type_id, hair, salt, table, lift, length, diameter,
+                      bends, tilt)
+    # Two groups, each on its own (hair, segment) grid: the streamlines' longer rows do not widen
+    # the grid of the others, and a hair's bytes do not depend on its group's widest row.
+    drawn = np.flatnonzero(~laid)
+    rows = np.flatnonzero(laid)
+    parts = []
+    if len(drawn):
+        tilt = skin.tilt(lift - np.minimum(table.droop[type_id[drawn]], lift), drawn)
+        parts.append(_drawn(root[drawn], direction[drawn], normal[drawn], type_id[drawn], hair[drawn],
+                            salt, table, lift, length[drawn], diameter[drawn], bends[drawn], tilt))
+    grid = _segments(type_id[rows], hair[rows], salt, table, lift, length[rows], bends[rows] + 1,
+                     LAID_SEGMENTS)
+    # Long hair lies down: its base elevation (the lift less the droop) settles towards the skin
+    # from root to tip, the more the longer the hair is than a straight one may be there — a hair
+    # just past that length keeps its look, a hair five times as long lies along the body. The
+    # bends keep their angle on top.
+    lowest = lift - np.minimum(table.droop[type_id[rows]], lift)
+    settle = lowest * np.clip(1.0 - free[rows] / length[rows], 0.0, 1.0)
+    np.subtract(grid.elevation, grid.along[:, :-1] * settle[:, None].astype(np.float32), out=grid.elevation)
+    lines = skin.lay(rows, grid.seg_length, grid.elevation, grid.along, 0.5 * diameter[rows])
+    keep = grid.keep
+    points = np.stack([lines[:, :, axis].ravel()[keep] for axis in range(3)], axis=1).astype(np.float32)
+    parts.append((points, grid.counts, _widths(grid.along, diameter[rows], type_id[rows], table, keep)))
+    return _merge(laid, parts)
+
+
+#: Least segments of a streamline: no longer than about a tenth of the hair (SPEC §9).
+LAID_SEGMENTS = 10
+
+
+@dataclass(frozen=True, eq=False)
+class _Grid:
+    """Hairs' segments on a (hair, segment) grid, float32: ``seg_length`` (scene units, 0 past a
+    hair's end), ``elevation`` (radians over the tangent plane), ``along`` (h, segments + 1) the
+    fraction of the length travelled at every point; ``counts`` (h,) int32 points per hair and
+    ``keep`` the flat mask of the grid's points that are points of hairs."""
+
+    seg_length: np.ndarray
+    elevation: np.ndarray
+    along: np.ndarray
+    counts: np.ndarray
+    keep: np.ndarray
+
+
+def _segments(type_id, hair, salt, table, lift, length, pieces, least=MIN_SEGMENTS) -> _Grid:
+    """The segments of hairs with ``pieces`` pieces (bends + 1), at least ``least`` per hair."""
+    h = len(type_id)
+    per_piece = segments_per_piece(pieces, least)
     segments = pieces * per_piece
     bend = np.minimum(table.bend_angle[type_id], np.pi - lift)
     droop = np.minimum(table.droop[type_id], lift)
@@ -174,8 +231,7 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
     # chunk's widest hair), so the fractions of the length come from one sequential sum per hair.
     reach = np.cumsum(weight, axis=1)
     inv_total = np.float32(1.0) / reach[:, -1:]
-    n_points = j.size + 1
-    along = np.zeros((h, n_points), dtype=np.float32)      # fraction travelled at every point
+    along = np.zeros((h, j.size + 1), dtype=np.float32)      # fraction travelled at every point
     np.multiply(reach, inv_total, out=along[:, 1:])
     seg_length = weight * (length[:, None] * inv_total).astype(np.float32)
     # Elevation of every segment; the first one's is exactly the lift (its start fraction is 0).
@@ -185,17 +241,31 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
     reach *= inv_total
     reach *= droop[:, None].astype(np.float32)
     elevation -= reach
+    counts = (segments + 1).astype(np.int32)
+    keep = (np.arange(j.size + 1) < counts[:, None]).ravel()
+    return _Grid(seg_length, elevation, along, counts, keep)
+
+
+def _drawn(root, direction, normal, type_id, hair, salt, table, lift, length, diameter, bends, tilt
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Points, counts and widths of hairs drawn in their root's frame (``grow_shapes``' returns);
+    ``tilt`` (h,) radians added to the elevations of a hair (None or 0: as drawn)."""
+    grid = _segments(type_id, hair, salt, table, lift, length, bends + 1)
+    elevation = grid.elevation
+    if tilt is not None:
+        turned = np.flatnonzero(tilt > 0.0)
+        elevation[turned] += tilt[turned, None].astype(np.float32)
 
     # Offsets along the field direction and along the normal at every point, 0 at the root.
+    h, n_points = grid.along.shape
     ahead = np.zeros((h, n_points), dtype=np.float32)
     up = np.zeros((h, n_points), dtype=np.float32)
-    np.cumsum(seg_length * np.cos(elevation), axis=1, out=ahead[:, 1:])
-    np.cumsum(seg_length * np.sin(elevation), axis=1, out=up[:, 1:])
+    np.cumsum(grid.seg_length * np.cos(elevation), axis=1, out=ahead[:, 1:])
+    np.cumsum(grid.seg_length * np.sin(elevation), axis=1, out=up[:, 1:])
 
     # Points one coordinate at a time on the (hair, point) grid, packed once by a flat mask:
     # (h, points, 3) temporaries broadcast over rows of 3 and cost several times more.
-    counts = segments + 1
-    keep = (np.arange(n_points) < counts[:, None]).ravel()
+    keep = grid.keep
     points = np.empty((np.count_nonzero(keep), 3), dtype=np.float32)
     root32, direction32, normal32 = (a.astype(np.float32) for a in (root, direction, normal))
     for axis in range(3):
@@ -203,10 +273,30 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
         coordinate += up * normal32[:, axis, None]
         coordinate += root32[:, axis, None]             # + 0 at the root: exactly the root
         points[:, axis] = coordinate.ravel()[keep]
-    # The fractions travelled become the widths in place: d (1 − (1 − tip_taper) · along²), floored.
+    return points, grid.counts, _widths(grid.along, diameter, type_id, table, keep)
+
+
+def _widths(along, diameter, type_id, table, keep) -> np.ndarray:
+    """The fractions travelled become the widths in place: d (1 − (1 − tip_taper) · along²), floored."""
     along *= along
     along *= -(1.0 - table.tip_taper[type_id])[:, None].astype(np.float32)
     along += np.float32(1.0)
     along *= diameter[:, None].astype(np.float32)
     widths = np.maximum(along, np.minimum(diameter, table.min_width).astype(np.float32)[:, None])
-    return points, counts.astype(np.int32), widths.ravel()[keep]
+    return widths.ravel()[keep]
+
+
+def _merge(second: np.ndarray, parts: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Points, counts and widths of two groups of hairs laid back in the hairs' order: ``parts`` holds
+    the group of ``~second`` (if any) and then that of ``second`` (h,) bool."""
+    if len(parts) == 1:
+        return parts[0]
+    counts = np.empty(len(second), dtype=np.int32)
+    (points_a, counts_a, widths_a), (points_b, counts_b, widths_b) = parts
+    counts[~second], counts[second] = counts_a, counts_b
+    in_second = np.repeat(second, counts)
+    points = np.empty((len(in_second), 3), dtype=np.float32)
+    widths = np.empty(len(in_second), dtype=np.float32)
+    points[~in_second], points[in_second] = points_a, points_b
+    widths[~in_second], widths[in_second] = widths_a, widths_b
+    return points, counts, widths

@@ -25,6 +25,7 @@ class HairFieldParams:
     lift_angle : degrees between the skin and the first segment of a hair.
     length_scale : factor on every hair length.
     region_blend : scene units over which region densities blend.
+    gravity : 0…1, how far long hair hangs towards −upAxis (SPEC §9).
     root_pattern : how roots are placed, ``blueNoise`` or ``follicles`` (SPEC §14).
     bake_direction_map : bake the direction map for this mesh.
     direction_map_resolution : texels along each side of the map.
@@ -37,6 +38,7 @@ class HairFieldParams:
     lift_angle: float = DEFAULT_LIFT_ANGLE
     length_scale: float = 1.0
     region_blend: float = 0.0
+    gravity: float = 0.0
     root_pattern: str = tokens.ROOT_PATTERN_BLUE_NOISE
     bake_direction_map: bool = False
     direction_map_resolution: int = DEFAULT_MAP_RESOLUTION

@@ -75,7 +75,7 @@ def read_job(prim: Usd.Prim, opts: ProcessOptions) -> MeshJob:
     down = to_mesh_local(prim, world_down(source.up_axis), time)
     wind = down if opts.wind_direction is None else to_mesh_local(prim, opts.wind_direction, time)
     request = coat_request(source, method=opts.method, max_hairs=opts.max_hairs, wind_direction=wind,
-                           density_scale=painted_density_scale(source))
+                           density_scale=painted_density_scale(source), down=down)
     constraints = field_constraints(source.mesh, source.vertex_constraint, source.face_constraint,
                                     source.edge_constraint, source.edge_weight)
     return MeshJob(str(prim.GetPath()), source, constraints, down, request)

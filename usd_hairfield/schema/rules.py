@@ -190,6 +190,8 @@ FIELD_SETTINGS = {rule.key: rule for rule in (
     Rule(tokens.LIFT_ANGLE, "lift_angle", "float", low=0.0, high=90.0, low_open=True, unit="degrees"),
     _positive(tokens.LENGTH_SCALE, "length_scale"),
     _non_negative(tokens.REGION_BLEND, "region_blend", "scene units"),
+    # 0 = no pull, 1 = the free part of long hair hangs (SPEC §9); more would be more than hanging.
+    Rule(tokens.GRAVITY, "gravity", "float", low=0.0, high=1.0),
     Rule(tokens.ROOT_PATTERN, "root_pattern", "token", allowed=tokens.ROOT_PATTERN_TOKENS),
     Rule(tokens.BAKE_DIRECTION_MAP, "bake_direction_map", "bool"),
     Rule(tokens.DIRECTION_MAP_RESOLUTION, "direction_map_resolution", "int", low=1,

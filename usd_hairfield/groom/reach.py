@@ -1,0 +1,156 @@
+"""Which hairs a straight line in the root's frame draws well, and which need the streamline.
+
+A hair drawn in its root's frame rises at its elevation (the lift less the droop at least, the bends
+only add) over the root's tangent plane, in the plane of the normal and its direction. Over convex
+skin of curvature radius R the skin falls away below it by about ``r²/(2R)`` at a distance ``r``:
+the hair never meets it again, and while the skin falls away by a small angle it still lies along
+it. Two things need more (SPEC §9):
+
+* **skin that rises** above the hair's lowest line within its reach — a concave fold, a leg beside
+  the belly, the inside of a torus: the straight hair would meet it;
+* **skin that falls away** steeply within its reach — a hair long against the curvature radius, which
+  would stick out of the body at the silhouette instead of lying along it.
+
+Both are read off the mesh once per coat: for every triangle and every sector of directions around
+its centre, how far a straight hair can reach before the skin in that sector rises above the
+line or falls below it (:class:`ReachTable`, from the mesh's points, a few per reach). Then deciding
+for a hair is two look-ups. Near the root the polygonal face itself may rise across the hair's
+path, against the smooth normal's tangent plane: :func:`root_tilt` turns such a hair up just enough
+to clear its face — a few degrees, in its own plane.
+"""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..mesh.geometry import normalize_rows, row_norms, vertex_normals
+from ..mesh.topology import TriMesh
+from .pairs import close_pairs
+
+#: Sectors of directions around a triangle's centre; a hair looks at the two nearest its direction.
+SECTORS = 16
+#: Skin points sampled per reach (the candidates' spacing is the reach over this), at most every point.
+SAMPLES_PER_REACH = 8
+#: Skin that falls away by more than this (radians, seen from the centre, below its tangent plane)
+#: within a hair's reach makes the hair long: about ``L > 2 FALL_ANGLE · R`` on a sphere.
+FALL_ANGLE = np.radians(40.0)
+#: Skin faces the same way as the root's when their normals' cosine is above this.
+FACING = -0.5
+#: Points nearer than this many times a triangle's size to its centre are left to the curvature.
+NEAR = 3.0
+#: Skin rising to within this (radians) of a hair's lowest line meets it.
+RISE_MARGIN = np.radians(0.0)
+#: The least angle (radians) a hair keeps over its root's face: the polygonal skin is the skin.
+FACE_CLEARANCE = np.radians(2.0)
+
+
+@dataclass(frozen=True, eq=False)
+class ReachTable:
+    """How far straight hairs reach from each triangle before the skin asks for a streamline.
+
+    Attributes
+    ----------
+    free : (m, SECTORS) scene units: from any point of triangle ``t`` heading into sector ``s``, a
+        straight hair shorter than ``free[t, s]`` neither meets rising skin nor overhangs skin
+        falling away (``inf``: nothing within the table's reach).
+    first, second : (m, 3) unit tangent frame at every triangle's centre (sector 0 along ``first``).
+    """
+
+    free: np.ndarray
+    first: np.ndarray
+    second: np.ndarray
+
+    @classmethod
+    def of(cls, mesh: TriMesh, reach: float, rise: float) -> "ReachTable":
+        """The table for hairs up to ``reach`` long (scene units) whose lowest line rises at ``rise``
+        (radians) over their root's tangent plane."""
+        corners = mesh.points[mesh.triangles]
+        centre = corners.mean(axis=1)
+        spread = row_norms(corners - centre[:, None]).max(axis=1)        # root to centre, at most
+        normals = vertex_normals(mesh)
+        normal = normalize_rows(normals[mesh.triangles].sum(axis=1))
+        axis = np.eye(3)[np.argmin(np.abs(normal), axis=1)]
+        first = normalize_rows(np.cross(normal, axis))
+        second = np.cross(normal, first)
+        free = np.full((len(centre), SECTORS), np.inf)
+        samples = _samples(mesh.points, reach / SAMPLES_PER_REACH)
+        point_normal = normals[samples]
+        radius = reach + float(spread.max(initial=0.0))
+        if len(centre) and len(samples) and radius > 0.0:
+            i, j = close_pairs(centre, radius, mesh.points[samples])
+            gap = mesh.points[samples[j]] - centre[i]
+            height = np.einsum("ij,ij->i", gap, normal[i])
+            x = np.einsum("ij,ij->i", gap, first[i])
+            y = np.einsum("ij,ij->i", gap, second[i])
+            flat = np.hypot(x, y)
+            slope = np.arctan2(height, flat)
+            distance = np.hypot(flat, height)
+            # Skin falls away only where it faces the same way: the far side of a leg or an ear
+            # lies below the tangent plane too, and a straight hair passes far over it.
+            facing = np.einsum("ij,ij->i", point_normal[j], normal[i]) > FACING
+            # Within a couple of edges the shape is the root face's (root_tilt); the points' angles
+            # there are the mesh's facets, not the skin's bends.
+            blocked = ((slope > rise - RISE_MARGIN) | ((slope < -FALL_ANGLE) & facing)) & (
+                distance > NEAR * spread[i])
+            sector = _sector(x[blocked], y[blocked])
+            np.minimum.at(free.reshape(-1), i[blocked] * SECTORS + sector, distance[blocked])
+        # From any point of the triangle, not only its centre: a root is up to ``spread`` away.
+        free = np.maximum(free - spread[:, None], 0.0)
+        return cls(free, first, second)
+
+    def free_length(self, tri: np.ndarray, direction: np.ndarray) -> np.ndarray:
+        """(h,) how long a straight hair from triangle ``tri`` heading along ``direction`` may be."""
+        x = np.einsum("ij,ij->i", direction, self.first[tri])
+        y = np.einsum("ij,ij->i", direction, self.second[tri])
+        angle = (np.arctan2(y, x) + np.pi) * (SECTORS / (2.0 * np.pi))
+        sector = np.minimum(angle.astype(np.int64), SECTORS - 1)
+        # The neighbouring sector on the side the direction is nearer: the hair sees ±half a sector.
+        other = (sector + np.where(angle - sector < 0.5, -1, 1)) % SECTORS
+        return np.minimum(self.free[tri, sector], self.free[tri, other])
+
+
+def _sector(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    angle = (np.arctan2(y, x) + np.pi) * (SECTORS / (2.0 * np.pi))
+    return np.minimum(angle.astype(np.int64), SECTORS - 1)
+
+
+def _samples(points: np.ndarray, spacing: float) -> np.ndarray:
+    """(k,) indices of the mesh's points, one per cube ``spacing`` wide where they lie closer: the skin's shape at
+    the scale of a hair costs the same on a fine mesh as on a coarse one."""
+    if not spacing > 0.0 or not len(points):
+        return np.arange(len(points))
+    cell = np.floor((points - points.min(axis=0)) / spacing).astype(np.int64)
+    _, first = np.unique(cell, axis=0, return_index=True)
+    return np.sort(first)
+
+
+def root_tilt(face_normal: np.ndarray, direction: np.ndarray, normal: np.ndarray,
+              lowest: np.ndarray) -> np.ndarray:
+    """(h,) radians to turn hairs up so their lowest line clears their root's face (0 for most).
+
+    A hair's plane holds its smooth ``normal`` and its ``direction``; the root's face, tilted against
+    the smooth tangent plane, rises across that plane by ``−atan2(direction·N, normal·N)``. A hair
+    whose ``lowest`` elevation (radians) is less than that, plus up to :data:`FACE_CLEARANCE`, is
+    turned up by the difference.
+    """
+    rise = -np.arctan2(np.einsum("ij,ij->i", direction, face_normal),
+                       np.einsum("ij,ij->i", normal, face_normal))
+    # The clearance grows with the rise from 0: a flat face (a plane) leaves every hair as drawn.
+    return np.maximum(rise + np.clip(rise, 0.0, FACE_CLEARANCE) - lowest, 0.0)
+
+
+_TABLES: "weakref.WeakKeyDictionary[TriMesh, dict]" = weakref.WeakKeyDictionary()
+
+
+def reach_table(mesh: TriMesh, reach: float, rise: float) -> ReachTable:
+    """The mesh's :class:`ReachTable` for ``reach`` and ``rise``, built once per mesh and coat
+    (every chunk of a coat asks for the same one)."""
+    tables = _TABLES.setdefault(mesh, {})
+    key = (float(reach), float(rise))
+    table = tables.get(key)
+    if table is None:
+        table = tables[key] = ReachTable.of(mesh, reach, rise)
+    return table

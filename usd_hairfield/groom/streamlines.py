@@ -1,0 +1,164 @@
+"""Hair grown as a streamline lifted off the skin (SPEC §9), step by step, vectorised over hairs.
+
+A hair's shape (:mod:`.shapes`) gives every segment a length and an elevation (the lift, the bends,
+the droop). The hairs :mod:`.reach` picks — long against the skin's curvature, or where their straight
+line would meet the skin again — are grown one segment at a time, all of them at once:
+
+1. **Foot.** The foot of the segment's start is known: the previous step walked it across the skin
+   from the foot before (:mod:`.skin`), the root's triangle at first.
+2. **Direction.** The field at the foot, in the plane of the smooth normal there: the segment leaves
+   at its elevation over the foot's tangent plane, so a bend stays in the plane of the normal and the
+   direction. Where the field turns abruptly within the tangent plane (a sink, a singular point) the
+   hair goes on straight along the skin instead.
+3. **Gravity** pulls the segment towards mesh-local down by ``gravity`` × the fraction of the hair
+   already grown: stiff at the root, free towards the tip.
+4. **Never through the skin.** One walk takes the segment's end to its foot; where the end lies less
+   than the hair's radius over that face, the segment is turned towards the face's normal (about its
+   start, in the plane of the segment and the normal) until it clears it: its length is kept.
+
+Every step costs one walk and one field look-up for the hairs grown this way; the others are drawn
+in their root's frame and pay nothing.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dataclasses import dataclass
+
+from ..mesh.geometry import normalize_rows, project_to_tangent, row_norms
+from ..mesh.topology import TriMesh
+from .reach import ReachTable, root_tilt
+from .skin import clamp_weights, skin_walk
+
+#: A field that turns by more than this within the tangent plane over one step (cosine below) has
+#: met a sink or a singular point: the hair goes on straight instead (SPEC §9).
+SINGULAR_TURN = np.cos(np.radians(30.0))
+#: Edges a foot may cross in one step, per typical edge length the step spans (and at least, at most):
+#: a walk that runs out catches up on the next step.
+MOVES_PER_EDGE, MIN_MOVES, MAX_MOVES = 3, 4, 16
+
+
+@dataclass(frozen=True, eq=False)
+class Skin:
+    """What drawing one chunk's hairs against the skin needs: the mesh, its field and the roots.
+
+    Attributes
+    ----------
+    mesh : the skin; field : its field (``normals`` and ``directions``).
+    triangle, barycentric : (h,) and (h, 3) the roots; root : (h, 3) their positions;
+    direction, normal : (h, 3) the field's unit direction and the smooth normal at the roots.
+    reach : which hairs a straight line draws well (:class:`.reach.ReachTable`).
+    down : (3,) unit mesh-local −upAxis; gravity : 0…1 (every hair is a streamline under gravity).
+    moves : edges a foot may cross per step (:func:`walk_moves`, the coat's).
+    """
+
+    mesh: TriMesh
+    field: object
+    triangle: np.ndarray
+    barycentric: np.ndarray
+    root: np.ndarray
+    direction: np.ndarray
+    normal: np.ndarray
+    reach: ReachTable
+    down: np.ndarray
+    gravity: float
+    moves: int
+
+    def free(self) -> np.ndarray:
+        """(h,) scene units: how long a straight hair may be from each root along its direction
+        (:meth:`.reach.ReachTable.free_length`); 0 under gravity: every hair is a streamline."""
+        if self.gravity > 0.0:
+            return np.zeros(len(self.triangle))
+        return self.reach.free_length(self.triangle, self.direction)
+
+    def tilt(self, lowest: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+        """(k,) radians that hairs ``rows`` (all: None) drawn in their root's frame, whose lowest
+        elevation is ``lowest`` (k,) radians, turn up to clear their root's face."""
+        rows = slice(None) if rows is None else rows
+        face = skin_walk(self.mesh).face_normal[self.triangle[rows]]
+        return root_tilt(face, self.direction[rows], self.normal[rows], lowest)
+
+    def lay(self, rows: np.ndarray, seg_length: np.ndarray, elevation: np.ndarray,
+            along: np.ndarray, clearance: np.ndarray) -> np.ndarray:
+        """(k, S + 1, 3) float64 points of hairs ``rows`` grown over the skin (see
+        :func:`lay_streamlines`)."""
+        return lay_streamlines(self.mesh, self.field, self.triangle[rows], self.barycentric[rows],
+                               self.root[rows], seg_length, elevation, along, clearance, self.down,
+                               self.gravity, self.moves)
+
+
+def lay_streamlines(mesh: TriMesh, field, tri: np.ndarray, bary: np.ndarray, root: np.ndarray,
+                    seg_length: np.ndarray, elevation: np.ndarray, along: np.ndarray,
+                    clearance: np.ndarray, down: np.ndarray, gravity: float, moves: int) -> np.ndarray:
+    """(k, S + 1, 3) float64 points of hairs grown over the skin, the root first.
+
+    Parameters
+    ----------
+    mesh, field : the skin and its field (``normals`` and ``directions``, see ``coat.FieldSampler``).
+    tri, bary : (k,) and (k, 3) the roots' triangles and barycentric weights; root : (k, 3) positions.
+    seg_length : (k, S) segment lengths, scene units (0 past a hair's end).
+    elevation : (k, S) radians over the tangent plane at each segment's foot.
+    along : (k, S + 1) fraction of the length travelled at every point.
+    clearance : (k,) least height of a point over the faces, scene units (the hair's radius).
+    down : (3,) unit mesh-local −upAxis; gravity : 0…1.
+    moves : edges a foot may cross per step (:func:`walk_moves`).
+    """
+    walk = skin_walk(mesh)
+    k, n_segments = seg_length.shape
+    tri, bary = tri.copy(), bary.copy()
+    p = root.astype(np.float64)
+    points = np.empty((k, n_segments + 1, 3))
+    points[:, 0] = p
+    previous = None
+    for j in range(n_segments):
+        normal = np.asarray(field.normals(mesh, tri, bary), dtype=np.float64)
+        direction = np.asarray(field.directions(mesh, tri, bary, normals=normal), dtype=np.float64)
+        if previous is not None:
+            ahead = normalize_rows(project_to_tangent(previous, normal), fallback=(0.0, 0.0, 0.0))
+            straight = np.einsum("ij,ij->i", direction, ahead) < SINGULAR_TURN
+            direction[straight] = ahead[straight]
+        previous = direction
+        e = elevation[:, j, None].astype(np.float64)
+        step = np.cos(e) * direction + np.sin(e) * normal
+        if gravity > 0.0:
+            pull = gravity * along[:, j, None].astype(np.float64)
+            step = normalize_rows((1.0 - pull) * step + pull * down, fallback=down)
+        length = seg_length[:, j].astype(np.float64)
+        q = p + length[:, None] * step
+        tri, _ = walk.walk(q, tri, moves)
+        low = walk.height(q, tri) < clearance
+        if low.any():
+            q[low] = _clear(walk, p[low], step[low], length[low], tri[low], clearance[low],
+                            direction[low])
+        bary = clamp_weights(walk.barycentric(q, tri))
+        points[:, j + 1] = p = q
+    return points
+
+
+def _clear(walk, p, step, length, tri, clearance, fallback) -> np.ndarray:
+    """Ends of segments from ``p`` turned towards their face's normal until ``clearance`` over it.
+
+    The segment turns about its start in the plane of its direction and the face's normal, so
+    its length and its heading along the skin are kept (exactly: no lift-and-rescale rounds).
+    """
+    normal = walk.face_normal[tri]
+    rise = np.einsum("ij,ij->i", step, normal)
+    base = walk.height(p, tri)
+    safe_length = np.where(length > 0.0, length, 1.0)
+    wanted = np.clip((clearance - base) / safe_length, -1.0, 1.0)
+    flat = step - rise[:, None] * normal
+    flat_norm = row_norms(flat)
+    tangent = np.where((flat_norm > 1e-9)[:, None], flat / np.maximum(flat_norm, 1e-300)[:, None],
+                       normalize_rows(project_to_tangent(fallback, normal)))
+    turned = np.sqrt(1.0 - wanted * wanted)[:, None] * tangent + wanted[:, None] * normal
+    return p + length[:, None] * np.where((wanted > rise)[:, None], turned, step)
+
+
+def walk_moves(mesh: TriMesh, segment: float) -> int:
+    """Edges a foot may cross per step: enough for a ``segment`` (scene units) over the mesh's median
+    edge. Fixed per coat, so a hair's walk never depends on the other hairs of its chunk."""
+    edge = mesh.points[mesh.edges[:, 1]] - mesh.points[mesh.edges[:, 0]]
+    typical = float(np.median(row_norms(edge))) if len(edge) else 1.0
+    spans = float(segment) / max(typical, 1e-300)
+    return int(np.clip(np.ceil(MOVES_PER_EDGE * spans), MIN_MOVES, MAX_MOVES))
