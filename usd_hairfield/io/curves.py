@@ -36,7 +36,7 @@ def curves_extent(points: np.ndarray, widths: np.ndarray) -> Vt.Vec3fArray:
 
 
 def _uniform_primvar(primvars: UsdGeom.PrimvarsAPI, name: str, type_name, values, indices=None):
-    primvar = primvars.CreatePrimvar(name.removeprefix("primvars:"), type_name, UsdGeom.Tokens.uniform)
+    primvar = primvars.CreatePrimvar(tokens.primvar_base(name), type_name, UsdGeom.Tokens.uniform)
     primvar.Set(values)
     if indices is not None:
         primvar.SetIndices(indices)

@@ -7,6 +7,7 @@ import os
 from pathlib import Path
 
 from ..errors import HairFieldError, InputError
+from ..groom.request import METHODS
 from ..io import layers
 from ..io.hair_prim import DirectionMapRequest, MeshHair, author_hair, chunk_ranges
 from ..progress import Progress
@@ -34,8 +35,8 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
         With file, prim and problem; nothing is written then.
     """
     opts = ProcessOptions(**options)
-    if opts.method not in ("field", "wind"):
-        raise InputError(f"unknown method {opts.method!r} (use 'field' or 'wind')")
+    if opts.method not in METHODS:
+        raise InputError(f"unknown method {opts.method!r} (use {' or '.join(map(repr, METHODS))})")
     if opts.jobs < 0:
         raise InputError(f"jobs must be 0 (one per core) or more (got {opts.jobs})")
     jobs = worker_count(opts.jobs)

@@ -51,12 +51,12 @@ def _inspect_mesh(stage: Usd.Stage, prim: Usd.Prim, mm_per_unit: float) -> dict:
         report["directionMap"] = {"path": asset.path, "exists": bool(asset.resolvedPath)
                                   and Path(asset.resolvedPath).is_file()}
     if not targets:
-        report["note"] = "not processed yet (no hairfield:output)"
+        report["note"] = f"not processed yet (no {tokens.OUTPUT})"
         return report
     curves = [UsdGeom.BasisCurves(p) for p in Usd.PrimRange(stage.GetPrimAtPath(targets[0]))
-              if p.IsA(UsdGeom.BasisCurves) and UsdGeom.PrimvarsAPI(p).HasPrimvar("hairType")]
+              if p.IsA(UsdGeom.BasisCurves) and UsdGeom.PrimvarsAPI(p).HasPrimvar(tokens.primvar_base(tokens.HAIR_TYPE))]
     if not curves:
-        report["note"] = "hairfield:output has no hair curves"
+        report["note"] = f"{tokens.OUTPUT} has no hair curves"
         return report
     types, faces, lengths, widths = [], [], [], []
     for curve in curves:
@@ -64,8 +64,8 @@ def _inspect_mesh(stage: Usd.Stage, prim: Usd.Prim, mm_per_unit: float) -> dict:
         counts = np.asarray(curve.GetCurveVertexCountsAttr().Get(), dtype=np.int64)
         points = np.asarray(curve.GetPointsAttr().Get(Usd.TimeCode.EarliestTime()), dtype=np.float64)
         width = np.asarray(curve.GetWidthsAttr().Get(Usd.TimeCode.EarliestTime()), dtype=np.float64)
-        types.append(np.asarray(primvars.GetPrimvar("hairType").ComputeFlattened(), dtype=object))
-        faces.append(np.asarray(primvars.GetPrimvar("hairfield:rootFace").ComputeFlattened(), np.int64))
+        types.append(np.asarray(primvars.GetPrimvar(tokens.primvar_base(tokens.HAIR_TYPE)).ComputeFlattened(), dtype=object))
+        faces.append(np.asarray(primvars.GetPrimvar(tokens.primvar_base(tokens.ROOT_FACE)).ComputeFlattened(), np.int64))
         starts = np.cumsum(counts) - counts
         segment = np.linalg.norm(np.diff(points, axis=0), axis=1)
         segment[starts[1:] - 1] = 0.0  # no segment between the last point of a hair and the next root
