@@ -26,9 +26,9 @@ from .io import layers
 from .io.density_map import painted_density_scale
 from .io.guides import define_guides, field_guides
 from .mesh.constraints import field_constraints
-from .mesh.frames import follow_skin, skin_frames
-from .mesh.geometry import normalize_rows, vertex_normals
-from .mesh.read import MeshInput, find_groomed_meshes, read_mesh_input, read_points
+from .mesh.geometry import normalize_rows
+from .mesh.read import MeshInput, find_groomed_meshes, read_mesh_input
+from .motion import Motion
 from .progress import Progress
 from .schema import tokens
 
@@ -93,6 +93,9 @@ class ProcessOptions:
         cores, shipping grown chunks back from workers costs about what it saves
         (``benchmarks/RESULTS.md``); more meshes or more cores gain more.
     progress : show a progress display on a terminal.
+    frames : ``"A:B"`` or ``(A, B)``: write only the value clips of frames A…B (inclusive) of moving
+        hair; the hair and groomed layers are the same whichever frames are computed (SPEC §10).
+    bake_skinning : write the hair of UsdSkel-rigged meshes as value clips, without a skel binding.
     """
 
     bake_maps: bool = False
@@ -104,6 +107,8 @@ class ProcessOptions:
     wind_direction: tuple | None = None
     jobs: int = 1
     progress: bool = False
+    frames: str | tuple | None = None
+    bake_skinning: bool = False
 
 
 def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None = None,
@@ -135,6 +140,8 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
     written_maps: list[Path] = []
     try:
         mesh_jobs = [_read_job(prim, opts) for prim in _groomable(stage, input_path)]
+        motion = Motion(stage, hair_path, frames=opts.frames, bake_skinning=opts.bake_skinning)
+        motion.prepare(mesh_jobs)
         computed = parallel_map(_compute, mesh_jobs, jobs)
         results = []
         with Progress(sum(plan.n_hairs for _, plan, _ in computed) or 1, "usdhair: grooming",
@@ -143,7 +150,8 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
                 for message in warnings:
                     log.warning(message)
                 results.append(_write_mesh(stage, job, tangent_field, plan, list(warnings), opts,
-                                           jobs, hair_path, written_maps, bar))
+                                           jobs, hair_path, written_maps, bar, motion))
+        motion.finish()
         layers.save_layers(hair, input_path, hair_path, groomed_path)
     except BaseException as exc:
         for written in written_maps:  # an error leaves no new file behind
@@ -294,12 +302,11 @@ def _skip_instance(prim: Usd.Prim) -> None:
 
 def _write_mesh(stage: Usd.Stage, job: _MeshJob, tangent_field, plan, warnings: list,
                 opts: ProcessOptions, jobs: int, hair_path: Path, written_maps: list,
-                bar: Progress) -> MeshResult:
+                bar: Progress, motion: Motion) -> MeshResult:
     """Author one mesh's hair Xform, curves (chunk by chunk), guides, output relationship and map."""
     prim = stage.GetPrimAtPath(job.prim_path)
     source = job.source
     xform_path = layers.hair_xform_path(prim.GetPath(), tokens.HAIR_SUFFIX)
-    poses = _poses(prim, source)
     hairs_per_type: dict = {}
     hair_xform = UsdGeom.Xform.Define(stage, xform_path)
     layers.copy_local_transform(UsdGeom.Xformable(prim), hair_xform)
@@ -307,8 +314,8 @@ def _write_mesh(stage: Usd.Stage, job: _MeshJob, tangent_field, plan, warnings: 
     chunks = grow_chunks(source.mesh, tangent_field, plan, [(a, b) for _, a, b in ranges], jobs)
     for (name, start, stop), coat in zip(ranges, chunks):
         curves = curve_io.define_curves(stage, str(xform_path.AppendChild(name)), coat, source.mesh,
-                                        st=source.st, animated=bool(poses))
-        _pose_curves(curves, coat, source.mesh, poses)
+                                        st=source.st, animated=motion.animated(source))
+        motion.add_curves(prim, source, curves, coat)
         for type_name, n in zip(coat.type_names, np.bincount(coat.type_id,
                                                              minlength=len(coat.type_names))):
             hairs_per_type[type_name] = hairs_per_type.get(type_name, 0) + int(n)
@@ -360,34 +367,6 @@ def chunk_ranges(count: int, chunk: int | None = None):
         return [(tokens.CURVES, 0, count)]
     starts = range(0, count, chunk)
     return [(tokens.CURVES_CHUNK.format(i), s, min(s + chunk, count)) for i, s in enumerate(starts)]
-
-
-def _poses(prim: Usd.Prim, source: MeshInput) -> list:
-    """``(time, posed mesh, its vertex normals)`` for every time sample of a deforming mesh.
-
-    Empty for a static mesh grown in place. A mesh whose rest pose came from ``primvars:rest`` but
-    whose points are static is posed once, at the default time.
-    """
-    times = list(source.point_times)
-    if not times and not source.uses_rest_primvar:
-        return []
-    codes = [Usd.TimeCode(t) for t in times] or [Usd.TimeCode.Default()]
-    poses = []
-    for code in codes:
-        posed = source.mesh.with_points(read_points(prim, code))
-        poses.append((code, posed, vertex_normals(posed)))
-    return poses
-
-
-def _pose_curves(curves, coat, rest_mesh, poses) -> None:
-    """Author the curves' points on every pose, each hair carried by the skin at its root."""
-    if not poses:
-        return
-    rest = skin_frames(rest_mesh, coat.root_triangle, coat.root_barycentric)
-    for code, posed, normals in poses:
-        frames = skin_frames(posed, coat.root_triangle, coat.root_barycentric, normals)
-        points = follow_skin(coat.points, coat.curve_vertex_counts, rest, frames)
-        curve_io.set_curve_points(curves, points, coat.widths, code)
 
 
 def _solve(source: MeshInput, constraints: FieldConstraints, down: np.ndarray,
