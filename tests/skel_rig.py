@@ -130,3 +130,16 @@ def _session_sublayer(stage: Usd.Stage) -> Sdf.Layer:
     layer = Sdf.Layer.CreateAnonymous("baked.usda")
     stage.GetSessionLayer().subLayerPaths.append(layer.identifier)
     return layer
+
+
+def root_triangles(mesh, corners: np.ndarray) -> np.ndarray:
+    """Index into ``mesh.triangles`` of every root's triangle, given as (h, 3) mesh point indices."""
+    n = mesh.n_points
+
+    def encode(triangles):
+        a, b, c = np.sort(np.asarray(triangles, dtype=np.int64), axis=1).T
+        return (a * n + b) * n + c
+
+    keys = encode(mesh.triangles)
+    order = np.argsort(keys)
+    return order[np.searchsorted(keys[order], encode(corners))]

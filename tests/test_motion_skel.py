@@ -10,7 +10,7 @@ from usd_hairfield.mesh.geometry import normalize_rows
 from usd_hairfield.mesh.read import read_mesh_input
 from usd_hairfield.mesh.frames import skin_frames
 from usd_scenes import read_curves
-from skel_rig import ELBOW_X, arm_rig, baked_stage
+from skel_rig import ELBOW_X, arm_rig, baked_stage, root_triangles
 
 FRAMES = 4
 EDGE = 0.24  # the arm's edges: 10 / 40 along, 2π · 0.6 / 16 around
@@ -71,7 +71,7 @@ def test_usd_skinning_carries_every_root_with_the_skin_and_keeps_the_hairs_angle
     weights = data["hairfield:rootBarycentric"].astype(np.float64)
     groomed = Usd.Stage.Open(str(groomed_arm.groomed_layer))
     source = read_mesh_input(groomed.GetPrimAtPath("/Arm/Geo/Skin"))
-    triangle = _triangle_of(source.mesh, corners)
+    triangle = root_triangles(source.mesh, corners)
     rest_x = np.einsum("hc,hc->h", weights, source.mesh.points[corners][:, :, 0])
     blended = np.abs(rest_x - ELBOW_X) < 0.5 + EDGE
     angles = []
@@ -90,20 +90,89 @@ def test_usd_skinning_carries_every_root_with_the_skin_and_keeps_the_hairs_angle
     assert change[:, ~blended].max() < 0.5 and np.median(change[:, blended]) < 5.0
 
 
-def _triangle_of(mesh, corners):
-    """Index into mesh.triangles of every root's triangle (given as point indices)."""
-    n = mesh.n_points
-
-    def encode(triangles):
-        a, b, c = np.sort(triangles, axis=1).T.astype(np.int64)
-        return (a * n + b) * n + c
-
-    keys = encode(mesh.triangles)
-    order = np.argsort(keys)
-    return order[np.searchsorted(keys[order], encode(corners))]
-
-
 def test_usd_skel_validators_pass_on_the_groomed_arm(groomed_arm):
     problems = usd_hairfield.validate(groomed_arm.groomed_layer)
     assert not [p for p in problems if p.is_error], problems
     assert not [p for p in problems if "Skel" in p.validator], problems
+
+
+def _roots_follow_the_baked_skin(result, frames, tolerance):
+    stage = baked_stage(result.groomed_layer)
+    data = read_curves(result.groomed_layer, "/Arm/Geo/Skin_hair/curves")
+    corners, weights = data["hairfield:rootTriangle"].astype(np.int64), data["hairfield:rootBarycentric"]
+    clear = np.abs(_rest_x(result, corners, weights) - ELBOW_X) > 0.5 + EDGE
+    for time in range(1, frames + 1):
+        skin, roots, _ = _skin_and_hair(stage, time)
+        gap = np.linalg.norm(roots - np.einsum("hc,hcd->hd", weights, skin[corners]), axis=1)
+        assert gap[clear].max() < tolerance, (time, gap[clear].max())
+    return stage
+
+
+def _rest_x(result, corners, weights):
+    stage = Usd.Stage.Open(str(result.input_path))
+    points = np.asarray(UsdGeom.Mesh(stage.GetPrimAtPath("/Arm/Geo/Skin")).GetPointsAttr().Get(), dtype=np.float64)
+    return np.einsum("hc,hc->h", weights, points[corners][:, :, 0])
+
+
+def test_blend_shapes_move_the_hair_with_the_skin(tmp_path):
+    result = usd_hairfield.process(arm_rig(tmp_path / "arm.usda", count=800, blend_shape=True))
+    stage = Usd.Stage.Open(str(result.groomed_layer))
+    binding = UsdSkel.BindingAPI(stage.GetPrimAtPath("/Arm/Geo/Skin_hair/curves"))
+    assert list(binding.GetBlendShapesAttr().Get()) == ["bulge"]
+    shape = UsdSkel.BlendShape(stage.GetPrimAtPath(binding.GetBlendShapeTargetsRel().GetTargets()[0]))
+    assert shape and len(shape.GetOffsetsAttr().Get()) == len(shape.GetPointIndicesAttr().Get()) > 0
+    baked = _roots_follow_the_baked_skin(result, 4, 1e-4)
+    skin = UsdGeom.Mesh(baked.GetPrimAtPath("/Arm/Geo/Skin"))
+    swollen = np.asarray(skin.GetPointsAttr().Get(4)) - np.asarray(skin.GetPointsAttr().Get(1))
+    assert np.abs(swollen).max() > 1.0  # the arm both bent and swelled
+
+
+def test_constant_influences_and_the_meshs_own_joint_order(tmp_path):
+    result = usd_hairfield.process(arm_rig(tmp_path / "arm.usda", count=500, influences="constant",
+                                           joints_on_mesh=True))
+    stage = Usd.Stage.Open(str(result.groomed_layer))
+    binding = UsdSkel.BindingAPI(stage.GetPrimAtPath("/Arm/Geo/Skin_hair/curves"))
+    assert list(binding.GetJointsAttr().Get()) == ["shoulder/elbow", "shoulder"]
+    assert set(binding.GetJointIndicesPrimvar().Get()) == {0}
+    _roots_follow_the_baked_skin(result, 4, 1e-4)
+
+
+def _edit_rig(path, edit):
+    stage = Usd.Stage.Open(str(path))
+    edit(UsdSkel.BindingAPI(stage.GetPrimAtPath("/Arm/Geo/Skin")))
+    stage.GetRootLayer().Save()
+    return path
+
+
+def test_influences_naming_more_joints_than_the_skeleton_has_are_an_error(tmp_path):
+    def three_joints(binding):
+        indices = np.array(binding.GetJointIndicesPrimvar().Get())
+        indices[-1] = 2
+        binding.GetJointIndicesPrimvar().Set(indices)
+
+    source = _edit_rig(arm_rig(tmp_path / "arm.usda", count=200), three_joints)
+    with pytest.raises(ConstraintError, match="name joint 2 .* has 2 joints") as error:
+        usd_hairfield.process(source)
+    assert "/Arm/Geo/Skin" in str(error.value)
+    assert not (tmp_path / "arm.hair.usdc").exists()
+
+
+def test_weights_that_do_not_sum_to_one_are_renormalised_with_a_warning(tmp_path, caplog):
+    def doubled(binding):
+        binding.GetJointWeightsPrimvar().Set(np.asarray(binding.GetJointWeightsPrimvar().Get()) * 2)
+
+    source = _edit_rig(arm_rig(tmp_path / "arm.usda", count=300), doubled)
+    result = usd_hairfield.process(source)
+    assert "do not sum to 1" in caplog.text and "/Arm/Geo/Skin" in caplog.text
+    stage = Usd.Stage.Open(str(result.groomed_layer))
+    weights = UsdSkel.BindingAPI(stage.GetPrimAtPath("/Arm/Geo/Skin_hair/curves")).GetJointWeightsPrimvar()
+    assert np.allclose(np.asarray(weights.Get()).reshape(-1, 2).sum(axis=1), 1.0, atol=1e-6)
+
+
+def test_influences_without_a_skeleton_are_an_error_naming_the_mesh(tmp_path, capsys):
+    from usd_hairfield.cli import main
+
+    source = _edit_rig(arm_rig(tmp_path / "arm.usda", count=200), lambda b: b.GetSkeletonRel().ClearTargets(True))
+    assert main(["process", str(source)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "/Arm/Geo/Skin: the mesh has skel:jointIndices but no skel:skeleton" in err[0]

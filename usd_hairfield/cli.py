@@ -44,6 +44,14 @@ def build_parser() -> argparse.ArgumentParser:
     process.add_argument("--jobs", "-j", type=int, default=1, metavar="N",
                          help="worker processes (default 1; 0 = one per core, at most 4); "
                               "the output does not depend on it")
+    process.add_argument("--frames", metavar="A:B",
+                         help="write only the value clips of frames A..B (inclusive) of moving hair; "
+                              "ranges run in any order and together equal one full run")
+    process.add_argument("--bake-skinning", action="store_true",
+                         help="write the hair of UsdSkel rigs as value clips, without a skel binding")
+    process.add_argument("--scheduler", metavar="ADDRESS",
+                         help="run the work as tasks on this Dask distributed scheduler "
+                              "(pip install 'usd_hairfield[distributed]')")
     process.add_argument("--quiet", "-q", action="store_true", help="no progress or informational lines")
 
     validate = commands.add_parser("validate", help="check a file for problems (exit 1 on errors)")
@@ -119,7 +127,8 @@ def _process(args) -> int:
     result = process(args.input, args.output, bake_maps=args.bake_maps, map_format=args.map_format,
                      make_tx=args.make_tx,
                      method=args.method, max_hairs=args.max_hairs, rest_frame=args.rest_frame,
-                     wind_direction=args.wind, jobs=args.jobs, progress=not args.quiet)
+                     wind_direction=args.wind, jobs=args.jobs, progress=not args.quiet,
+                     frames=args.frames, bake_skinning=args.bake_skinning, scheduler=args.scheduler)
     log = logging.getLogger("usd_hairfield")
     for mesh in result.meshes:
         log.info("%s: %d hairs → %s", mesh.mesh_path, mesh.hairs, mesh.hair_path)

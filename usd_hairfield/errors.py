@@ -51,3 +51,7 @@ class OutputError(HairFieldError):
 
 class MapError(HairFieldError):
     """A direction map could not be baked or written (OpenImageIO reported an error)."""
+
+
+class SchedulerError(HairFieldError):
+    """The Dask scheduler cannot be reached, or the distributed extra is not installed."""

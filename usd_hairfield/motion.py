@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 from pxr import Usd
 
+from .distributed import LocalRunner
 from .errors import InputError
 from .io import clips
 from .io import curves as curve_io
@@ -70,14 +71,14 @@ class Motion:
     hair_path : the hair layer being written (clips go beside it).
     frames : ``(A, B)``: compute only the clips of frames A…B; None: all of them.
     bake_skinning : write rigged hair as clips without a skel binding.
-    run_map : ``run_map(function, items) -> list`` that runs the frame tasks (default: in order here).
+    runner : where the frame tasks run (:mod:`.distributed`; default: here, one frame at a time).
     """
 
     def __init__(self, stage: Usd.Stage, hair_path: Path, *, frames=None, bake_skinning: bool = False,
-                 run_map=None):
+                 runner=None):
         self.stage, self.hair_path = stage, Path(hair_path)
         self.frames, self.bake_skinning = parse_frames(frames), bake_skinning
-        self.run_map = run_map or (lambda function, items: [function(item) for item in items])
+        self.runner = runner or LocalRunner()
         self._bindings: dict[str, object] = {}
         self._clipped: dict[str, _ClippedMesh] = {}
 
@@ -159,12 +160,17 @@ class Motion:
         frames = sorted({t for mesh in self._clipped.values() for t in mesh.times})
         if self.frames is not None:
             frames = [t for t in frames if self.frames[0] <= t <= self.frames[1]]
-        rest = [_rest_pose(mesh) for mesh in self._clipped.values()]
-        for frame in frames:  # one frame's skins in memory at a time; the posing may run elsewhere
-            meshes = [(r, self._posed_points(mesh, frame)) for r, mesh in zip(rest, self._clipped.values())
-                      if frame in mesh.times]
-            posed = [item for result in self.run_map(pose_mesh, meshes) for item in result]
-            written.append(clips.write_clip(self.hair_path, frame, posed))
+        meshes = list(self._clipped.values())
+        rest = [self.runner.share(_rest_pose(mesh)) for mesh in meshes]
+        step = self.runner.frames_in_flight  # the skins of these frames are in memory at once
+        for first in range(0, len(frames), step):
+            batch = frames[first:first + step]
+            tasks = [(frame, i) for frame in batch for i, mesh in enumerate(meshes) if frame in mesh.times]
+            results = self.runner.map(pose_mesh, [rest[i] for _, i in tasks],
+                                      [self._posed_points(meshes[i], frame) for frame, i in tasks])
+            for frame in batch:
+                posed = [item for (at, _), result in zip(tasks, results) if at == frame for item in result]
+                written.append(clips.write_clip(self.hair_path, frame, posed))
         return written
 
     def _posed_points(self, mesh: _ClippedMesh, frame: float) -> np.ndarray:
@@ -184,13 +190,13 @@ def _rest_pose(mesh: _ClippedMesh):
     return mesh.rest_mesh, curves
 
 
-def pose_mesh(item) -> list:
+def pose_mesh(rest, points: np.ndarray) -> list:
     """One mesh's hair on one frame: ``[(curves path, points, extent), …]``.
 
-    ``item`` is ``((rest mesh, curves), posed mesh points)``; every root follows the skin exactly
-    and its hair turns with the skin's frame there (``mesh.frames.follow_skin``).
+    ``rest`` is :func:`_rest_pose`'s answer, ``points`` the mesh's points on the frame; every root
+    follows the skin exactly and its hair turns with the skin's frame there (``mesh.frames.follow_skin``).
     """
-    (rest_mesh, curves), points = item
+    rest_mesh, curves = rest
     posed = rest_mesh.with_points(points)
     normals = vertex_normals(posed)
     out = []

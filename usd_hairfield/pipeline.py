@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom
 
+from . import distributed
 from .errors import HairFieldError, InputError
 from .field.constraints import FieldConstraints
 from .field.interpolate import TangentField, solve_field
@@ -96,6 +97,8 @@ class ProcessOptions:
     frames : ``"A:B"`` or ``(A, B)``: write only the value clips of frames A…B (inclusive) of moving
         hair; the hair and groomed layers are the same whichever frames are computed (SPEC §10).
     bake_skinning : write the hair of UsdSkel-rigged meshes as value clips, without a skel binding.
+    scheduler : address of a running Dask distributed scheduler: the meshes' fields and plans and the
+        frames' hair run there as tasks (same bytes as a local run); None runs here.
     """
 
     bake_maps: bool = False
@@ -109,6 +112,7 @@ class ProcessOptions:
     progress: bool = False
     frames: str | tuple | None = None
     bake_skinning: bool = False
+    scheduler: str | None = None
 
 
 def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None = None,
@@ -138,11 +142,14 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
     layers.check_writable(hair_path)
     stage, hair = layers.authoring_stage(input_layer)
     written_maps: list[Path] = []
+    tasks = distributed.runner(opts.scheduler)  # an unreachable scheduler fails here, before any work
     try:
         mesh_jobs = [_read_job(prim, opts) for prim in _groomable(stage, input_path)]
-        motion = Motion(stage, hair_path, frames=opts.frames, bake_skinning=opts.bake_skinning)
+        motion = Motion(stage, hair_path, frames=opts.frames, bake_skinning=opts.bake_skinning,
+                        runner=tasks)
         motion.prepare(mesh_jobs)
-        computed = parallel_map(_compute, mesh_jobs, jobs)
+        computed = (tasks.map(_compute, mesh_jobs) if opts.scheduler
+                    else parallel_map(_compute, mesh_jobs, jobs))
         results = []
         with Progress(sum(plan.n_hairs for _, plan, _ in computed) or 1, "usdhair: grooming",
                       enabled=opts.progress) as bar:
@@ -159,6 +166,8 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
         if isinstance(exc, HairFieldError):
             raise exc.located(file=str(input_path))
         raise
+    finally:
+        tasks.close()
     return ProcessResult(input_path, hair_path, groomed_path, tuple(results))
 
 

@@ -182,12 +182,13 @@ def skinned_points(prim: Usd.Prim, found, binding: SkinBinding, time: float) -> 
         moved = np.asarray(points, dtype=np.float64) + np.einsum("s,snd->nd", weights,
                                                                  binding.blend_offsets)
         points = Vt.Vec3fArray.FromNumpy(moved.astype(np.float32))
-    xforms = skel_query.ComputeSkinningTransforms(code)
-    skinned = query.ComputeSkinnedPoints(xforms, points, code)
+    points = Vt.Vec3fArray(points)  # skinned in place
+    if not query.ComputeSkinnedPoints(skel_query.ComputeSkinningTransforms(code), points, code):
+        raise InputError(f"UsdSkel could not skin the mesh at time {time:g}", prim=str(prim.GetPath()))
     skel_to_world = UsdGeom.Xformable(skel_query.GetPrim()).ComputeLocalToWorldTransform(code)
     world_to_mesh = UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(code).GetInverse()
     to_local = np.array(skel_to_world * world_to_mesh, dtype=np.float64)
-    skinned = np.asarray(skinned, dtype=np.float64)
+    skinned = np.asarray(points, dtype=np.float64)
     return skinned @ to_local[:3, :3] + to_local[3, :3]
 
 

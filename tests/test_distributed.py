@@ -1,0 +1,79 @@
+"""--scheduler: the work runs as tasks on a real Dask scheduler and worker, started here on 127.0.0.1."""
+
+import hashlib
+import os
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("distributed")
+
+import usd_hairfield  # noqa: E402
+from usd_hairfield import distributed as runners  # noqa: E402
+from usd_hairfield.cli import main  # noqa: E402
+from test_motion_clips import wobbling_ball  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def scheduler():
+    """``dask scheduler`` and one ``dask worker`` (importing this checkout), stopped by their ids.
+
+    The worker runs without a nanny, in this test's environment: a nanny sets OMP/OPENBLAS threads
+    to 1 in its workers, and LAPACK's dense solves round differently with another thread count
+    (docs/farm.md), so the bytes would match a local run made with one BLAS thread instead.
+    """
+    from distributed import Client
+
+    address = f"tcp://127.0.0.1:{free_port()}"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    quiet = {"env": env, "stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    processes = [subprocess.Popen([sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1",
+                                   "--port", address.rsplit(":", 1)[1], "--no-dashboard"], **quiet)]
+    try:
+        processes.append(subprocess.Popen([sys.executable, "-m", "dask", "worker", address, "--nworkers", "1",
+                                           "--nthreads", "1", "--no-nanny", "--no-dashboard"],
+                                          **quiet))
+        with Client(address, timeout=60) as client:
+            client.wait_for_workers(1, timeout=60)
+        yield address
+    finally:
+        for process in reversed(processes):
+            os.kill(process.pid, 15)
+            process.wait(timeout=30)
+
+
+def digests(folder: Path) -> dict:
+    return {p.relative_to(folder).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_a_run_on_a_dask_scheduler_writes_the_same_bytes_as_a_local_run(tmp_path, scheduler):
+    local, remote = tmp_path / "local", tmp_path / "remote"
+    for folder in (local, remote):
+        folder.mkdir()
+        wobbling_ball(folder / "ball.usda", 6)
+    usd_hairfield.process(local / "ball.usda")
+    result = usd_hairfield.process(remote / "ball.usda", scheduler=scheduler)
+    assert result.hairs == 1500
+    assert digests(remote) == digests(local)
+    assert len(digests(local)) == 1 + 6 + 3
+
+
+def test_an_unreachable_scheduler_is_one_error_line_and_nothing_is_written(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(runners, "CONNECT_TIMEOUT", 2)
+    source = wobbling_ball(tmp_path / "ball.usda", 3)
+    assert main(["process", str(source), "--scheduler", f"tcp://127.0.0.1:{free_port()}"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot reach the Dask scheduler at tcp://127.0.0.1:" in err[0], err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ball.usda"]
