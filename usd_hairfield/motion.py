@@ -28,7 +28,7 @@ from .io import clips
 from .io import curves as curve_io
 from .io.layers import check_writable
 from .io.skel_hair import bind_curves
-from .mesh.frames import follow_skin, skin_frames
+from .mesh.frames import follow_skin, from_skin_local, skin_frames, to_skin_local
 from .mesh.geometry import vertex_normals
 from .mesh.read import read_points
 from .mesh.skel import joint_time_samples, read_skin_binding, skinned_points, skinning_query
@@ -185,8 +185,8 @@ def _rest_pose(mesh: _ClippedMesh):
     rest_normals = vertex_normals(mesh.rest_mesh)
     curves = []
     for path, points, counts, widths, triangle, barycentric in mesh.curves:
-        curves.append((path, points, counts, widths, triangle, barycentric,
-                       skin_frames(mesh.rest_mesh, triangle, barycentric, rest_normals)))
+        at_rest = skin_frames(mesh.rest_mesh, triangle, barycentric, rest_normals)
+        curves.append((path, to_skin_local(points, counts, at_rest), counts, widths, triangle, barycentric))
     return mesh.rest_mesh, curves
 
 
@@ -200,7 +200,7 @@ def pose_mesh(rest, points: np.ndarray) -> list:
     posed = rest_mesh.with_points(points)
     normals = vertex_normals(posed)
     out = []
-    for path, rest_points, counts, widths, triangle, barycentric, rest_frames in curves:
-        moved = follow_skin(rest_points, counts, rest_frames, skin_frames(posed, triangle, barycentric, normals))
+    for path, local, counts, widths, triangle, barycentric in curves:
+        moved = from_skin_local(local, counts, skin_frames(posed, triangle, barycentric, normals))
         out.append((path, moved, np.asarray(curve_io.curves_extent(moved, widths), dtype=np.float32)))
     return out

@@ -54,9 +54,19 @@ def follow_skin(points: np.ndarray, counts: np.ndarray, rest: tuple[np.ndarray, 
     -------
     (P, 3) float32 posed points.
     """
+    return from_skin_local(to_skin_local(points, counts, rest), counts, posed)
+
+
+def to_skin_local(points: np.ndarray, counts: np.ndarray, rest: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """(P, 3) float64 curve points in the skin's frame at their curve's root (see :func:`follow_skin`)."""
     owner = np.repeat(np.arange(len(counts)), counts)
-    rest_origin, rest_frame = rest
-    posed_origin, posed_frame = posed
-    local = np.einsum("pij,pj->pi", rest_frame[owner], points - rest_origin[owner])
-    moved = posed_origin[owner] + np.einsum("pji,pj->pi", posed_frame[owner], local)
+    origin, frame = rest
+    return np.einsum("pij,pj->pi", frame[owner], points - origin[owner])
+
+
+def from_skin_local(local: np.ndarray, counts: np.ndarray, posed: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """(P, 3) float32 points of :func:`to_skin_local` coordinates on a posed skin."""
+    owner = np.repeat(np.arange(len(counts)), counts)
+    origin, frame = posed
+    moved = origin[owner] + np.einsum("pji,pj->pi", frame[owner], local)
     return moved.astype(np.float32)
