@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Iterable
+from typing import Iterable, Protocol
 
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom
@@ -21,7 +21,6 @@ from . import layers
 from .curves import define_curves
 from .guides import define_guides, field_guides
 from .map_formats import MAPS_FOLDER, direction_map_name
-from .posed_curves import mesh_poses, pose_curves
 
 #: Coats above this many hairs are split into curves_0000, curves_0001, … (SPEC §5).
 CHUNK_HAIRS = 1_000_000
@@ -34,6 +33,16 @@ def chunk_ranges(count: int, chunk: int | None = None) -> list[tuple[str, int, i
         return [(tokens.CURVES, 0, count)]
     starts = range(0, count, chunk)
     return [(tokens.CURVES_CHUNK.format(i), s, min(s + chunk, count)) for i, s in enumerate(starts)]
+
+
+class CurvesMotion(Protocol):
+    """How a mesh's hair moves (``pipeline.motion.Motion``): bound to its rig, clipped or static."""
+
+    def animated(self, source: MeshInput) -> bool:
+        """Whether the hair's points are authored per frame (or by clips), not once."""
+
+    def add_curves(self, prim: Usd.Prim, source: MeshInput, curves: UsdGeom.BasisCurves, coat) -> None:
+        """Bind, clip or pose one curves prim just defined for ``coat``."""
 
 
 @dataclass(frozen=True)
@@ -86,23 +95,22 @@ class AuthoredHair:
     warnings: tuple[str, ...] = ()
 
 
-def author_hair(stage: Usd.Stage, hair: MeshHair) -> AuthoredHair:
+def author_hair(stage: Usd.Stage, hair: MeshHair, motion: CurvesMotion) -> AuthoredHair:
     """Author one mesh's hair Xform, curves (chunk by chunk), guides, output relationship and map.
 
     The Xform is the mesh's sibling and copies its local transform, so the mesh-local curves sit
-    on the skin; a deforming mesh's curves get their points on every time sample.
+    on the skin; ``motion`` binds each curves prim to the mesh's rig, or gives it its frames.
     """
     source = hair.source
     prim = stage.GetPrimAtPath(source.prim_path)
     xform_path = layers.hair_xform_path(prim.GetPath(), tokens.HAIR_SUFFIX)
-    poses = mesh_poses(prim, source)
     hairs_per_type: dict = {}
     hair_xform = UsdGeom.Xform.Define(stage, xform_path)
     layers.copy_local_transform(UsdGeom.Xformable(prim), hair_xform)
     for name, coat in hair.chunks:
         curves = define_curves(stage, str(xform_path.AppendChild(name)), coat, source.mesh,
-                               st=source.st, animated=bool(poses))
-        pose_curves(curves, coat, source.mesh, poses)
+                               st=source.st, animated=motion.animated(source))
+        motion.add_curves(prim, source, curves, coat)
         for type_name, n in zip(coat.type_names, np.bincount(coat.type_id,
                                                              minlength=len(coat.type_names))):
             hairs_per_type[type_name] = hairs_per_type.get(type_name, 0) + int(n)

@@ -11,7 +11,9 @@ from ..groom.request import METHODS
 from ..io import layers
 from ..io.hair_prim import DirectionMapRequest, MeshHair, author_hair, chunk_ranges
 from ..progress import Progress
+from . import distributed
 from .jobs import MeshJob, SolvedMesh, groomable_meshes, read_job, solve_job
+from .motion import Motion
 from .options import ProcessOptions
 from .parallel import grow_chunks, parallel_map, worker_count
 from .results import MeshResult, ProcessResult
@@ -46,22 +48,28 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
     layers.check_writable(hair_path)
     stage, hair = layers.authoring_stage(input_layer)
     new_files: list[Path] = []
+    tasks = distributed.runner(opts.scheduler)  # an unreachable scheduler fails here, before any work
     try:
         mesh_jobs = [read_job(prim, opts) for prim in groomable_meshes(stage, input_path)]
-        solved = parallel_map(solve_job, mesh_jobs, jobs)
+        motion = Motion(stage, hair_path, frames=opts.frames, bake_skinning=opts.bake_skinning,
+                        runner=tasks)
+        motion.prepare(mesh_jobs)
+        solved = (tasks.map(solve_job, mesh_jobs) if opts.scheduler
+                  else parallel_map(solve_job, mesh_jobs, jobs))
         results = []
         with Progress(sum(mesh.plan.n_hairs for mesh in solved) or 1, "usdhair: grooming",
                       enabled=opts.progress) as bar:
             for job, mesh in zip(mesh_jobs, solved):
                 for message in mesh.warnings:
                     log.warning(message)
-                authored = author_hair(stage, _mesh_hair(job, mesh, opts, jobs, hair_path, bar))
+                authored = author_hair(stage, _mesh_hair(job, mesh, opts, jobs, hair_path, bar), motion)
                 new_files.extend(authored.new_files)
                 for message in authored.warnings:
                     log.warning(message)
                 results.append(MeshResult(job.prim_path, authored.xform_path, int(mesh.plan.n_hairs),
                                           authored.hairs_per_type, mesh.warnings + authored.warnings,
                                           authored.direction_map))
+        motion.finish()
         layers.save_layers(hair, input_path, hair_path, groomed_path)
     except BaseException as exc:
         for written in new_files:  # an error leaves no new file behind
@@ -69,6 +77,8 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
         if isinstance(exc, HairFieldError):
             raise exc.located(file=str(input_path))
         raise
+    finally:
+        tasks.close()
     return ProcessResult(input_path, hair_path, groomed_path, tuple(results))
 
 
