@@ -13,6 +13,7 @@ import pytest
 from pxr import Sdf, UsdGeom
 
 from usd_hairfield.cli import main
+from usd_hairfield.schema.plugin import plugin_path
 from usd_hairfield import authoring
 from usd_scenes import define_mesh, new_stage, read_curves, sphere_asset
 
@@ -58,7 +59,7 @@ def test_help_and_plugin_path(capsys):
     assert "process" in capsys.readouterr().out
     assert main(["plugin-path"]) == 0
     folder = Path(capsys.readouterr().out.strip())
-    assert (folder / "plugInfo.json").is_file()
+    assert folder == plugin_path() and (folder / "plugInfo.json").is_file()
 
 
 def test_bad_usage_exits_2():

@@ -194,14 +194,14 @@ def test_wind_control_one_straight_type_white_noise():
     assert 0.45 < nearest.std() / nearest.mean() < 0.6      # white noise: ≈ 0.52
 
 
-def test_tips_taper_to_the_types_tip_fraction(mouse):
+def test_tips_taper_to_the_types_tip_taper(mouse):
     *_, coat = mouse
     first = np.cumsum(coat.curve_vertex_counts) - coat.curve_vertex_counts
     tip = first + coat.curve_vertex_counts - 1
     root = coat.widths[first].astype(np.float64)
     for name, want in (("guard", 0.15), ("zigzag", 0.3)):
         mine = coat.type_id == coat.type_names.index(name)
-        # tips are the type's fraction of the root, but not thinner than 5 µm (scene unit = 1 mm)
+        # tips are the type's tipTaper times the root, but not thinner than 5 µm (scene unit = 1 mm)
         expected = np.maximum(want * root[mine], 0.005)
         np.testing.assert_allclose(coat.widths[tip][mine], expected, rtol=1e-5, err_msg=name)
 

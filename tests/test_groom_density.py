@@ -87,8 +87,8 @@ def test_density_order_regions_then_primvar_then_preset():
 
 @pytest.mark.parametrize("primvar, message", [
     (DensityPrimvar(np.array([1.0, 2.0]), "uniform"), "has 2 values but uniform interpolation needs 16"),
-    (DensityPrimvar(np.array([-1.0]), "constant"), "negative or non-finite"),
-    (DensityPrimvar(np.array([np.nan]), "constant"), "negative or non-finite"),
+    (DensityPrimvar(np.array([-1.0]), "constant"), r"has 1 negative densities \(min -1\)"),
+    (DensityPrimvar(np.array([np.nan]), "constant"), r"has 1 non-finite \(NaN or inf\) values, first at element 0"),
 ])
 def test_bad_density_primvar_is_a_clear_error(primvar, message):
     mesh = grid_plane(4, 4, 4.0)
@@ -100,7 +100,7 @@ def test_bad_regions_are_clear_errors():
     mesh = grid_plane(4, 4, 4.0)
     with pytest.raises(ConstraintError, match="faces outside 0..15"):
         plan_coat(mesh, FlatField(), CoatRequest(regions=(Region("x", np.array([16]), 1.0),)))
-    with pytest.raises(ConstraintError, match="'x' has hairfield:density = -1"):
+    with pytest.raises(ConstraintError, match=r"hairfield:density of region 'x' is negative \(-1\); it must be a number >= 0 hairs/mm²"):
         plan_coat(mesh, FlatField(), CoatRequest(regions=(Region("x", np.array([1]), -1.0),)))
 
 

@@ -303,8 +303,11 @@ def test_mip_mapped_tx_beside_the_map(torus_maps):
     *_, png = torus_maps
     tx = png.with_suffix(".tx")
     spec = _read_spec(tx)
-    assert oiio.ImageBuf(str(tx)).nmiplevels == 9                # 256 … 1
-    assert spec.tile_width > 0
+    buf = oiio.ImageBuf(str(tx))
+    assert buf.nmiplevels == 9                                   # 256 … 1
+    assert (spec.tile_width, spec.tile_height) == (64, 64)      # make_texture's default tiles
+    for level in range(buf.nmiplevels):                          # each level halves the one above
+        assert oiio.ImageBuf(str(tx), 0, level).spec().width == 256 >> level
     np.testing.assert_allclose(read_image(tx), read_image(png), atol=1e-6)
 
 

@@ -268,8 +268,11 @@ def test_mip_mapped_tx_beside_the_map(tmp_path):
     source = uv_grid_asset(tmp_path / "grid.usda")
     usd_hairfield.process(source, bake_maps=True, make_tx=True, map_format="png")
     tx = tmp_path / "textures" / "Grid_direction.tx"
-    assert tx.is_file() and (tmp_path / "textures" / "Grid_direction.png").is_file()
+    png = tmp_path / "textures" / "Grid_direction.png"
     assert oiio.ImageBuf(str(tx)).nmiplevels == 7  # 64 × 64 down to 1 × 1
+    # The .tx's top level holds the PNG's own pixels (8-bit, so exactly).
+    np.testing.assert_array_equal(oiio.ImageBuf(str(tx)).get_pixels(oiio.UINT8),
+                                  oiio.ImageBuf(str(png)).get_pixels(oiio.UINT8))
 
 
 def test_threaded_growth_gives_the_same_bytes(tmp_path, monkeypatch):

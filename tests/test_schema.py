@@ -60,10 +60,13 @@ def test_registry_knows_the_three_types(registry):
     # Idempotent: a second call finds the same plugin and registers nothing new.
     assert register_plugin().name == register_plugin().name == tokens.PLUGIN_NAME
     assert Path(Plug.Registry().GetPluginWithName(tokens.PLUGIN_NAME).path) == plugin_path()
+    layer = Sdf.Layer.OpenAsAnonymous(str(SCHEMAS / "generatedSchema.usda"))
     for alias, type_name, multiple in [(tokens.HAIR_FIELD_API, tokens.HAIR_FIELD_API_TYPE, False),
                                        (tokens.REGION_API, tokens.REGION_API_TYPE, False),
                                        (tokens.HAIR_TYPE_API, tokens.HAIR_TYPE_API_TYPE, True)]:
-        assert registry.FindAppliedAPIPrimDefinition(alias) is not None, alias
+        generated = layer.GetPrimAtPath(f"/{alias}")
+        assert set(registry.FindAppliedAPIPrimDefinition(alias).GetPropertyNames()) == \
+            set(generated.properties.keys()), alias
         assert Usd.SchemaRegistry.GetSchemaTypeName(
             Usd.SchemaRegistry.GetTypeFromSchemaTypeName(alias)) == alias
         assert str(Usd.SchemaRegistry.GetTypeFromSchemaTypeName(alias).typeName) == type_name

@@ -56,12 +56,7 @@ def write_primvar(prim: Usd.Prim, name: str, values: np.ndarray, interpolation: 
 def check_values(name: str, values: np.ndarray, at: str | None) -> np.ndarray:
     """Refuse non-finite values, and negative ones where primvar ``name`` forbids them, with the
     words of its rule (``schema.rules.PRIMVARS``); returns the values."""
-    rule = rules.PRIMVARS[name]
-    bad = ~np.isfinite(values)
-    if bad.any():
-        raise ConstraintError(rule.non_finite_problem(int(bad.sum()), int(np.argmax(bad))), prim=at)
-    negative = values < 0
-    if rule.negative and negative.any():
-        raise ConstraintError(rule.negative_problem(int(negative.sum()), float(values[negative].min())),
-                              prim=at)
+    problems = rules.PRIMVARS[name].value_problems(values)
+    if problems:
+        raise ConstraintError(problems[0], prim=at)
     return values

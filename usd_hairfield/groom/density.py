@@ -19,7 +19,7 @@ import numpy as np
 from ..errors import ConstraintError
 from ..mesh.geometry import triangle_areas, valid_triangles
 from ..mesh.topology import TriMesh
-from ..schema import tokens
+from ..schema import rules, tokens
 from .presets import preset_density
 from .request import CoatRequest
 from .sampling import spread, uniform_barycentric
@@ -50,9 +50,7 @@ def triangle_regions(mesh: TriMesh, request: CoatRequest) -> np.ndarray:
         faces = np.asarray(region.faces, dtype=np.int64).ravel()
         if faces.size and (faces.min() < 0 or faces.max() >= mesh.n_faces):
             raise ConstraintError(f"region {region.name!r} lists faces outside 0..{mesh.n_faces - 1}")
-        if not (np.isfinite(region.density) and region.density >= 0):
-            raise ConstraintError(f"region {region.name!r} has {tokens.REGION_DENSITY} = {region.density}"
-                                  f" (hairs/mm² must be zero or positive)")
+        rules.REGION_DENSITY.check(region.density, f"{tokens.REGION_DENSITY} of region {region.name!r}")
         face_region[faces] = i
     return face_region[mesh.tri_face]
 
@@ -72,13 +70,11 @@ def corner_density(mesh: TriMesh, request: CoatRequest, tri_region: np.ndarray) 
         corner = np.full((m, 3), preset_density(request.preset))
     else:
         values = np.asarray(primvar.values, dtype=np.float64).ravel()
-        expected = mesh.primvar_sizes[primvar.interpolation]
-        if len(values) != expected:
-            raise ConstraintError(f"{tokens.DENSITY_PRIMVAR} has {len(values)} values but "
-                                  f"{primvar.interpolation} interpolation needs {expected}")
-        if not np.all(np.isfinite(values) & (values >= 0)):
-            raise ConstraintError(f"{tokens.DENSITY_PRIMVAR} has negative or non-finite values "
-                                  f"(hairs/mm² must be zero or positive)")
+        rule = rules.PRIMVARS[tokens.DENSITY_PRIMVAR]
+        problems = [rule.size_problem(len(values), primvar.interpolation,
+                                      mesh.primvar_sizes[primvar.interpolation]), *rule.value_problems(values)]
+        if any(problems):
+            raise ConstraintError(next(p for p in problems if p))
         if primvar.interpolation == "constant":
             corner = np.full((m, 3), values[0])
         elif primvar.interpolation == "uniform":

@@ -61,12 +61,7 @@ class PrimvarReader:
         else:
             values = np.asarray(flat, dtype=np.float64).ravel()
             found.append(rule.size_problem(len(values), interpolation, self.sizes.get(interpolation)))
-            bad = ~np.isfinite(values)
-            if bad.any():
-                found.append(rule.non_finite_problem(int(bad.sum()), int(np.argmax(bad))))
-            negative = values < 0
-            if rule.negative and negative.any():
-                found.append(rule.negative_problem(int(negative.sum()), float(values[negative].min())))
+            found += rule.value_problems(values)
         found = [message for message in found if message]
         for message in found:
             self._report(message)

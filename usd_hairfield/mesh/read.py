@@ -1,6 +1,7 @@
 """USD mesh → :class:`MeshInput`: the triangle mesh, its constraint primvars and settings, as arrays.
 
-This and ``schema/``, ``io/`` and ``pipeline.py`` are the only modules that import ``pxr``.
+The mesh stage reads USD; the stages after it, ``field/`` and ``groom/``, work on its arrays and
+never import ``pxr``.
 Every value is checked against its rule (``schema.rules``). Each reader raises its first problem,
 or, given a ``problems`` list, appends every problem to it and reads on with the schema's fallback
 where a value breaks its rule: the validators read through the same functions in that mode.

@@ -259,6 +259,21 @@ class PrimvarRule:
     def negative_problem(self, count: int, minimum: float) -> str:
         return f"{self.name} has {count} negative {self.negative} (min {minimum:g})"
 
+    def value_problems(self, values) -> list[str]:
+        """The problems of a primvar's flattened values (a float array): non-finite values, and
+        negative ones where the rule forbids them."""
+        import numpy as np
+
+        values = np.asarray(values, dtype=np.float64)
+        found = []
+        bad = ~np.isfinite(values)
+        if bad.any():
+            found.append(self.non_finite_problem(int(bad.sum()), int(np.argmax(bad))))
+        negative = values < 0
+        if self.negative and negative.any():
+            found.append(self.negative_problem(int(negative.sum()), float(values[negative].min())))
+        return found
+
 
 PRIMVARS = {rule.name: rule for rule in (
     PrimvarRule(tokens.VERTEX_CONSTRAINT, ("vertex", "varying", "constant")),
