@@ -12,7 +12,10 @@ the installed usd-core; the direction map is hashed by its pixels as OpenImageIO
 from __future__ import annotations
 
 import hashlib
+import os
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -30,9 +33,9 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "paper"
 PINNED_HAIR_LAYERS = {
     "kappa0_plane": "f77b778d995a02ebc7efbd9d37dc0cac61e5f29de8f924aeda7cf7c0de945421",
     "kappa1_icosphere": "50c948e33424b4164659a5348158ae2e4eaba9b7cbe873c72c5ccca472ee439f",
-    "kappa2_sphere": "81ca28da879967c917764ee340b022e2ab755f17d7e5f1f834398adbfdbe0d21",
-    "kappa3_mouse": "82aa8aac3f209223fa961e63e4a5358c72d8e6ab3c34137fc5abf06f96bf43ce",
-    "regions_maps_guides": "d220c63840516321da9854433142002de7704f7d56600c73fb712dd2c194a742",
+    "kappa2_sphere": "ddaccd891e9822dcd637279365254a21405109725e8c3dead8d32752c7e76e8d",
+    "kappa3_mouse": "fe3bce067d57545d5a5f8e1cbb716aac19a9ef9a1bc1d7974d7452aaf4cebabc",
+    "regions_maps_guides": "789487923bb1498edcf65f5c975c1e84c435e91f2c84cffe14b2aa72ed4c0f91",
 }
 PINNED_DIRECTION_MAP = "2fd2fe7c25af1dc8bc849abe107aa734ae0635b38a4d69089833ed42ff7a2fa4"
 
@@ -84,3 +87,18 @@ def test_coat_with_maps_regions_and_guides_is_pinned(tmp_path):
     pixels = np.ascontiguousarray(image.get_pixels(oiio.FLOAT), dtype=np.float32)
     assert not image.has_error and pixels.shape == (64, 64, 4)
     assert hashlib.sha256(pixels.tobytes()).hexdigest() == PINNED_DIRECTION_MAP
+
+
+def test_the_bytes_do_not_depend_on_the_machines_thread_count(tmp_path):
+    """The same input gives the same bytes on a laptop and on a 64-core farm node: BLAS threads
+    must not change the order of any sum the field solve makes."""
+    source = tmp_path / "kappa2_sphere.usda"
+    shutil.copy(EXAMPLES / source.name, source)
+    written = []
+    for threads in ("1", "3"):
+        out = tmp_path / threads / "sphere.hair.usdc"
+        env = {**os.environ, "OPENBLAS_NUM_THREADS": threads, "OMP_NUM_THREADS": threads}
+        subprocess.run([sys.executable, "-m", "usd_hairfield.cli", "process", str(source), "-o", str(out),
+                        "--quiet"], check=True, env=env, cwd=Path(__file__).resolve().parent.parent)
+        written.append(out.read_bytes())
+    assert written[0] == written[1]

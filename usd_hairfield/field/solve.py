@@ -117,7 +117,12 @@ def solve_one_form(mesh: TriMesh, constraints: FieldConstraints, *, method: str 
     check_constraints(mesh, constraints)
     if method == "auto":
         method = choose_method(mesh, constraints)
-    one_form = _SOLVERS[method](mesh, constraints)
+    from threadpoolctl import threadpool_limits
+
+    # One BLAS thread: a threaded LU or dot product sums in an order that depends on the thread
+    # count, and the same input must give the same bytes on any machine (SPEC §2.1, seed).
+    with threadpool_limits(1, user_api="blas"):
+        one_form = _SOLVERS[method](mesh, constraints)
     unconstrained = unconstrained_components(mesh, constraints)
     edge_component = mesh.vertex_component[mesh.edges[:, 0]]
     one_form = np.where(np.isin(edge_component, unconstrained), 0.0, one_form)
