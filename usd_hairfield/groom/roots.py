@@ -119,6 +119,9 @@ def _blocks(mesh, expected: np.ndarray, n: int) -> list[np.ndarray]:
     cell = ((centre - low) / np.maximum(high - low, 1e-300).max() * 1023).astype(np.uint64)
     order = used[np.argsort(_morton(cell), kind="stable")]
     share = np.cumsum(expected[order]) / expected[order].sum() * n
+    # A triangle joins the block in which the middle of its share of the count falls (so one that
+    # straddles a boundary goes where most of its hairs are); the clamp only guards the rounding of
+    # the very last triangle, whose middle lies just below n.
     block = np.minimum((share - 0.5 * expected[order] / expected[order].sum() * n) // BLOCK_HAIRS,
                        n // BLOCK_HAIRS).astype(np.int64)
     cuts = np.flatnonzero(np.diff(block)) + 1
