@@ -85,7 +85,7 @@ def test_greedy_disks_is_sequential_dart_throwing():
     for i in np.argsort(priority):
         d = np.linalg.norm(pos[expected] - pos[i], axis=1)
         expected[i] = np.all(d >= 0.5 * (radius[expected] + radius[i]))
-    np.testing.assert_array_equal(roots._greedy_disks(pos, radius, priority), expected)
+    np.testing.assert_array_equal(roots.greedy_disks(pos, radius, priority), expected)
 
 
 def test_threaded_pair_search_finds_every_pair_once(monkeypatch):

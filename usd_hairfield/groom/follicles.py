@@ -52,7 +52,7 @@ import numpy as np
 
 from .density import DensityField
 from .presets import HairType
-from .roots import _draw, _greedy_disks, _require_hairs
+from .roots import draw_candidates, greedy_disks, require_hairs
 from .sampling import allocate
 
 #: Nearest-neighbour distance of the patch's spots in mean spacings (1/√ρ): the smallest and the
@@ -115,7 +115,7 @@ def follicle_roots(density: DensityField, types: tuple[HairType, ...], n: int,
 
     Returns ``(tri (n,) int64, bary (n, 3) float64, type_id (n,) int32)``, wave by wave.
     """
-    _require_hairs(density, n)
+    require_hairs(density, n)
     counts, domains = wave_counts(density, types, n, region_names)
     expected = density.area_mm2 * density.corner.mean(axis=1)
     scale = n / max(float(expected.sum()), 1e-300)          # relative density → hairs/mm²
@@ -127,7 +127,7 @@ def follicle_roots(density: DensityField, types: tuple[HairType, ...], n: int,
         domain = domains[index]
         share = count / max(float(expected[domain].sum()) * scale, 1e-300)
         per = CANDIDATES_SPARSE if count <= SPARSE_SHARE * n else CANDIDATES_DENSE
-        tri, bary, pos, rho = _draw(density, int(np.ceil(per * count)), wave_rng, domain)
+        tri, bary, pos, rho = draw_candidates(density, int(np.ceil(per * count)), wave_rng, domain)
         rho = np.maximum(rho * scale, 1e-300)                  # all hairs, hairs/mm²
         inhibition = INHIBITION if count <= SPARSE_SHARE * n else INHIBITION_DENSE
         radius = inhibition / np.sqrt(share * rho) / density.mm_per_unit
@@ -151,7 +151,7 @@ def _wave(pos, radius, cross, placed, n, rng) -> np.ndarray:
         free = cKDTree(placed).query(pos, distance_upper_bound=cross.max())[0] >= cross
     candidates = np.flatnonzero(free)
     priority = rng.permutation(len(candidates))
-    keep = _greedy_disks(pos[candidates], radius[candidates], priority)
+    keep = greedy_disks(pos[candidates], radius[candidates], priority)
     kept = candidates[keep]
     if len(kept) >= n:
         return np.sort(kept[np.argpartition(priority[keep], n - 1)[:n]])
@@ -161,7 +161,7 @@ def _wave(pos, radius, cross, placed, n, rng) -> np.ndarray:
     gap = cKDTree(np.concatenate([placed, pos[kept]])).query(pos[rest])[0] / radius[rest]
     rest = rest[np.argsort(-gap, kind="stable")]
     both = np.concatenate([kept, rest])
-    keep = _greedy_disks(pos[both], 0.5 * radius[both], np.arange(len(both)))
+    keep = greedy_disks(pos[both], 0.5 * radius[both], np.arange(len(both)))
     extra = both[len(kept):][keep[len(kept):]][:n - len(kept)]
     if len(extra) < n - len(kept):
         extra = np.concatenate([extra, np.setdiff1d(rest, extra)[:n - len(kept) - len(extra)]])

@@ -46,8 +46,8 @@ def white_noise_roots(density: DensityField, n: int, rng: np.random.Generator
 
     Returns ``(tri (n,) int64, bary (n, 3) float64)``.
     """
-    _require_hairs(density, n)
-    tri, bary = _draw(density, n, rng)[:2]
+    require_hairs(density, n)
+    tri, bary = draw_candidates(density, n, rng)[:2]
     pick = np.sort(rng.permutation(len(tri))[:n])
     return tri[pick], bary[pick]
 
@@ -62,7 +62,7 @@ def blue_noise_roots(density: DensityField, n: int, rng: np.random.Generator
 
     Returns ``(tri (n,) int64, bary (n, 3) float64)``, block by block.
     """
-    _require_hairs(density, n)
+    require_hairs(density, n)
     mesh = density.mesh
     expected = density.area_mm2 * density.corner.mean(axis=1)
     blocks = _blocks(mesh, expected, n)
@@ -71,7 +71,7 @@ def blue_noise_roots(density: DensityField, n: int, rng: np.random.Generator
     for triangles, count, block_rng in zip(blocks, wanted, rng.spawn(len(blocks))):
         if count == 0:
             continue
-        tri, bary, pos, rho = _draw(density, int(np.ceil(CANDIDATES_PER_HAIR * count)), block_rng,
+        tri, bary, pos, rho = draw_candidates(density, int(np.ceil(CANDIDATES_PER_HAIR * count)), block_rng,
                                   triangles)
         rho *= n / density.expected_hairs                                   # target hairs/mm²
         radius = RADIUS_FACTOR / np.sqrt(np.maximum(rho, 1e-300)) / density.mm_per_unit
@@ -85,7 +85,7 @@ def blue_noise_roots(density: DensityField, n: int, rng: np.random.Generator
     return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
 
-def _require_hairs(density: DensityField, n: int) -> None:
+def require_hairs(density: DensityField, n: int) -> None:
     if n > 0 and density.expected_hairs <= 0:
         raise ConstraintError("the hair density is zero everywhere on the mesh: no hair can grow")
 
@@ -93,7 +93,7 @@ def _require_hairs(density: DensityField, n: int) -> None:
 def _dart_throw(pos, radius, fixed_pos, fixed_radius, n, rng) -> np.ndarray:
     """Sorted indices of exactly ``n`` candidates (``n`` ≤ their number), blue noise around the fixed."""
     priority = np.concatenate([np.arange(-len(fixed_pos), 0), rng.permutation(len(pos))])
-    keep = _greedy_disks(np.concatenate([fixed_pos, pos]), np.concatenate([fixed_radius, radius]),
+    keep = greedy_disks(np.concatenate([fixed_pos, pos]), np.concatenate([fixed_radius, radius]),
                          priority)[len(fixed_pos):]
     priority = priority[len(fixed_pos):]
     kept = np.flatnonzero(keep)
@@ -177,7 +177,7 @@ def _cell_key(points: np.ndarray, low: np.ndarray, size: float, dims: np.ndarray
     return cell[:, 0] + dims[0] * (cell[:, 1] + dims[1] * cell[:, 2])
 
 
-def _greedy_disks(pos: np.ndarray, radius: np.ndarray, priority: np.ndarray) -> np.ndarray:
+def greedy_disks(pos: np.ndarray, radius: np.ndarray, priority: np.ndarray) -> np.ndarray:
     """(c,) bool: the candidates sequential dart throwing in ``priority`` order keeps."""
     a, b = _conflicts(pos, radius)
     # Each conflict points from the earlier dart to the later one; a round only needs the conflicts
@@ -245,7 +245,7 @@ def _pairs(pos: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate([f[0] for f in found]), np.concatenate([f[1] for f in found])
 
 
-def _draw(density: DensityField, n: int, rng: np.random.Generator, triangles: np.ndarray | None = None
+def draw_candidates(density: DensityField, n: int, rng: np.random.Generator, triangles: np.ndarray | None = None
           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """At least ``n`` white-noise points with the density (on ``triangles`` only, if given):
     proposals from its upper bound, thinned to it.
