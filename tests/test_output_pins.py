@@ -28,11 +28,11 @@ from usd_scenes import define_mesh, new_stage
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "paper"
 
 PINNED_HAIR_LAYERS = {
-    "kappa0_plane": "f77b778d995a02ebc7efbd9d37dc0cac61e5f29de8f924aeda7cf7c0de945421",
-    "kappa1_icosphere": "50c948e33424b4164659a5348158ae2e4eaba9b7cbe873c72c5ccca472ee439f",
-    "kappa2_sphere": "81ca28da879967c917764ee340b022e2ab755f17d7e5f1f834398adbfdbe0d21",
-    "kappa3_mouse": "82aa8aac3f209223fa961e63e4a5358c72d8e6ab3c34137fc5abf06f96bf43ce",
-    "regions_maps_guides": "d220c63840516321da9854433142002de7704f7d56600c73fb712dd2c194a742",
+    "kappa0_plane": "d66a8880929ba0bb529f9c3b74e9ab623153b4fb70bb744872b6dd26f517294f",
+    "kappa1_icosphere": "ff53b3b5ca9449bf184d89ead8770a6ae5e2e4ee3f4c767a9aaa76bee439d0db",
+    "kappa2_sphere": "9919d2a4e60fe022ce3bc94a07c45fe8ad4ab24b92232ea51067928c7af6b3f9",
+    "kappa3_mouse": "db91158609f961a7a1840168c87c146f9fae4040344e618f2ca37aa247a5ed03",
+    "regions_maps_guides": "5ef6d79b801fcebb1609c1a51f481c53ff6a3fd8561792f0abac63679b59e8a0",
 }
 PINNED_DIRECTION_MAP = "2fd2fe7c25af1dc8bc849abe107aa734ae0635b38a4d69089833ed42ff7a2fa4"
 

@@ -163,7 +163,7 @@ def test_jobs_and_chunks_do_not_change_a_single_byte(tmp_path, monkeypatch):
     assert one.hair_layer.read_bytes() == two.hair_layer.read_bytes()
     layer = Sdf.Layer.FindOrOpen(str(one.hair_layer))
     assert [c.name for c in layer.GetPrimAtPath("/Two/A_hair").nameChildren] == [
-        "curves_0000", "curves_0001", "curves_0002", "curves_0003", "field"]
+        "curves_0000", "curves_0001", "curves_0002", "curves_0003", "curves_proxy", "field"]
     again = usd_hairfield.process(tmp_path / "two.usda", tmp_path / "one" / "two.hair.usdc", jobs=1)
     assert again.hair_layer.read_bytes() == two.hair_layer.read_bytes()
 
@@ -190,7 +190,7 @@ def test_many_chunks_grown_by_two_workers_are_the_same(tmp_path, monkeypatch):
     assert one.hair_layer.read_bytes() == two.hair_layer.read_bytes()
     layer = Sdf.Layer.FindOrOpen(str(two.hair_layer))
     names = [c.name for c in layer.GetPrimAtPath("/World/Ball_hair").nameChildren]
-    assert len([n for n in names if n.startswith("curves_")]) == 6
+    assert len([n for n in names if n.startswith("curves_0")]) == 6
 
 
 def uv_grid_asset(path, *, with_st=True):

@@ -108,7 +108,7 @@ def test_hair_field_api_preset_tokens_and_output_relationship(registry):
     assert tuple(definition.GetAttributeDefinition(tokens.PRESET).GetMetadata("allowedTokens")) == \
         tokens.PRESET_TOKENS
     assert definition.GetRelationshipDefinition(tokens.OUTPUT)
-    assert len(definition.GetPropertyNames()) == 18
+    assert len(definition.GetPropertyNames()) == 19
 
 
 def test_region_and_hair_type_properties(registry, stage):

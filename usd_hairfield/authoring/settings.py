@@ -15,7 +15,8 @@ def apply_hair_field(mesh_prim: Usd.Prim, *, preset: str | None = None, count: i
                      lift_angle: float | None = None, length_scale: float | None = None,
                      region_blend: float | None = None, bake_direction_map: bool | None = None,
                      direction_map_resolution: int | None = None, root_pattern: str | None = None,
-                     density: float | None = None, density_map: str | None = None) -> Usd.Prim:
+                     proxy_hairs: int | None = None, density: float | None = None,
+                     density_map: str | None = None) -> Usd.Prim:
     """Apply ``HairFieldAPI`` to a mesh and author the settings that are given (None = leave as is).
 
     Parameters
@@ -30,6 +31,7 @@ def apply_hair_field(mesh_prim: Usd.Prim, *, preset: str | None = None, count: i
     region_blend : width of density blending across region borders, scene units (>= 0).
     bake_direction_map, direction_map_resolution : bake the direction map, its size in texels.
     root_pattern : how roots are placed, ``blueNoise`` or ``follicles`` (reaction–diffusion waves).
+    proxy_hairs : hairs in the viewport proxy, at most (0 = no proxy; SPEC §13).
     density : hairs/mm², authored as a constant ``primvars:hairfield:density``.
     density_map : asset path of a painted density map.
 
@@ -48,7 +50,7 @@ def apply_hair_field(mesh_prim: Usd.Prim, *, preset: str | None = None, count: i
     given = dict(preset=preset, count=count, seed=seed, edge_weight=edge_weight, lift_angle=lift_angle,
                  length_scale=length_scale, region_blend=region_blend,
                  bake_direction_map=bake_direction_map, direction_map_resolution=direction_map_resolution,
-                 root_pattern=root_pattern)
+                 root_pattern=root_pattern, proxy_hairs=proxy_hairs)
     values = {rules.FIELD_SETTINGS[key].name: rules.FIELD_SETTINGS[key].check(value, prim=where(prim))
               for key, value in given.items() if value is not None}
     if density is not None:

@@ -1,8 +1,9 @@
 """The groom stage: roots, hair types and hair curves on a triangle mesh (plain numpy, no ``pxr``).
 
 ``plan_coat`` decides everything that is cheap per hair (where each root is, its type and region);
-``grow_chunk`` turns any range of the plan into curves. A hair's curve depends only on the plan and
-its index, so growing ``[0, h)`` at once or in pieces gives the same bytes.
+``grow_chunk`` turns any range of the plan into curves, ``grow_proxy`` the plan's viewport proxy
+(:mod:`.proxy`). A hair's curve depends only on the plan and its index, so growing ``[0, h)`` at once
+or in pieces gives the same bytes, and a proxy hair is the coat's hair.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from .budget import check_budget, estimate_hairs
 from .density import density_field
 from .follicles import follicle_roots
 from .presets import HairType, resolve_types, straight_type
+from .proxy import proxy_coat, proxy_subset
 from .request import CoatRequest, check_request
 from .roots import blue_noise_roots, white_noise_roots
 from .sampling import allocate
@@ -53,6 +55,7 @@ class CoatPlan:
     region_area_mm2 : (R + 1,) skin area of every region in mm², the last entry outside any region.
     salt : seeds the per-hair random numbers of the shapes.
     smooth_normals : (n, 3) vertex normals, for ``method="wind"`` (no field there).
+    proxy_index : (k,) sorted int64 indices of the viewport proxy's hairs, None for no proxy.
     """
 
     request: CoatRequest
@@ -64,6 +67,7 @@ class CoatPlan:
     region_area_mm2: np.ndarray
     salt: int
     smooth_normals: np.ndarray | None = None
+    proxy_index: np.ndarray | None = None
 
     @property
     def n_hairs(self) -> int:
@@ -133,7 +137,9 @@ def plan_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -
     n = estimate_hairs(mesh, request)
     check_budget(n, request, types)
 
-    roots_seed, probe_seed, type_seed, salt_seed = np.random.SeedSequence(int(request.seed)).spawn(4)
+    # spawn(5)'s first four children are spawn(4)'s: the proxy's seed leaves the coat as it was.
+    roots_seed, probe_seed, type_seed, salt_seed, proxy_seed = np.random.SeedSequence(
+        int(request.seed)).spawn(5)
     density = density_field(mesh, request, np.random.default_rng(probe_seed))
     region_names = tuple(r.name for r in request.regions)
     if request.method == "field" and request.root_pattern == tokens.ROOT_PATTERN_FOLLICLES:
@@ -151,7 +157,9 @@ def plan_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -
                               weights=density.area_mm2, minlength=n_regions + 1)
     salt = int(salt_seed.generate_state(1, dtype=np.uint64)[0])
     normals = vertex_normals(mesh) if request.method == "wind" else None
-    return CoatPlan(request, types, tri, bary, type_id, region_id, region_area, salt, normals)
+    proxy = (proxy_subset(density, tri, bary, request.proxy_hairs, np.random.default_rng(proxy_seed))
+             if request.proxy_hairs > 0 else None)
+    return CoatPlan(request, types, tri, bary, type_id, region_id, region_area, salt, normals, proxy)
 
 
 def allocate_types(types: tuple[HairType, ...], region_id: np.ndarray, region_names: tuple[str, ...],
@@ -180,10 +188,21 @@ def allocate_types(types: tuple[HairType, ...], region_id: np.ndarray, region_na
 def grow_chunk(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, start: int, stop: int) -> Coat:
     """The curves of hairs ``[start, stop)`` of the plan."""
     start, stop = max(0, int(start)), min(plan.n_hairs, int(stop))
-    stop = max(start, stop)
+    return grow_hairs(mesh, field, plan, np.arange(start, max(start, stop), dtype=np.int64))
+
+
+def grow_proxy(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan) -> Coat | None:
+    """The plan's viewport proxy: its hairs grown as in the coat, widths scaled; None for no proxy."""
+    if plan.proxy_index is None:
+        return None
+    return proxy_coat(grow_hairs(mesh, field, plan, plan.proxy_index), plan.n_hairs)
+
+
+def grow_hairs(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, index: np.ndarray) -> Coat:
+    """The curves of the plan's hairs ``index`` ((h,) int64, ascending), each as in any chunk."""
     request = plan.request
-    tri = plan.root_triangle[start:stop]
-    bary = plan.root_barycentric[start:stop]
+    tri = plan.root_triangle[index]
+    bary = plan.root_barycentric[index]
     root = np.einsum("ij,ijk->ik", bary, mesh.points[mesh.triangles[tri]])
     if request.method == "wind":
         normal = normalize_rows(np.einsum("ij,ijk->ik", bary, plan.smooth_normals[mesh.triangles[tri]]))
@@ -193,17 +212,16 @@ def grow_chunk(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, start:
         # The field's directions are unit and tangent already: no second projection.
         normal = np.asarray(field.normals(mesh, tri, bary), dtype=np.float64)
         direction = np.asarray(field.directions(mesh, tri, bary, normals=normal), dtype=np.float64)
-    type_id = plan.type_id[start:stop]
+    type_id = plan.type_id[index]
     table = TypeTable.of(plan.types, request.mm_per_unit, request.length_scale,
                          one_size=request.method == "field" and request.root_pattern == tokens.ROOT_PATTERN_FOLLICLES)
-    points, counts, widths = grow_shapes(root, direction, normal, type_id,
-                                         np.arange(start, stop, dtype=np.int64), plan.salt, table,
+    points, counts, widths = grow_shapes(root, direction, normal, type_id, index, plan.salt, table,
                                          np.radians(request.lift_angle))
-    return Coat(points=points, curve_vertex_counts=counts, widths=widths, type_id=type_id.copy(),
+    return Coat(points=points, curve_vertex_counts=counts, widths=widths, type_id=type_id,
                 type_names=plan.type_names,
                 type_colors=np.array([t.color for t in plan.types], dtype=np.float32),
-                root_triangle=tri.copy(), root_barycentric=bary.copy(),
-                root_direction=direction.astype(np.float32), region_id=plan.region_id[start:stop].copy(),
+                root_triangle=tri, root_barycentric=bary,
+                root_direction=direction.astype(np.float32), region_id=plan.region_id[index],
                 region_names=plan.region_names)
 
 

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Mapping
 import numpy as np
 
 from ..errors import InputError
+from ..mesh.params import DEFAULT_PROXY_HAIRS
 from ..schema import rules, tokens
 
 if TYPE_CHECKING:  # the mesh stage's plain output; groom never loads pxr
@@ -79,6 +80,7 @@ class CoatRequest:
         sampled at the corners' UVs), None = 1 everywhere.
     root_pattern : ``blueNoise`` or ``follicles`` (reaction–diffusion spacing in developmental
         waves, :mod:`.follicles`); the wind control always has white-noise roots.
+    proxy_hairs : hairs in the viewport proxy, at most (0 = no proxy; all of them for a smaller coat).
     max_hairs : refuse coats with more hairs than this (``--max-hairs``), None = no limit.
     memory_budget : refuse coats whose estimated memory exceeds this many bytes.
     """
@@ -98,6 +100,7 @@ class CoatRequest:
     density_scale: np.ndarray | None = None
     max_hairs: int | None = None
     root_pattern: str = tokens.ROOT_PATTERN_BLUE_NOISE
+    proxy_hairs: int = DEFAULT_PROXY_HAIRS
     memory_budget: int = 4 << 30
 
 
@@ -105,7 +108,8 @@ def check_request(request: CoatRequest) -> None:
     """Raise :class:`~usd_hairfield.errors.InputError` for values no coat can be grown from."""
     if request.method not in METHODS:
         raise InputError(f"unknown method {request.method!r} (expected one of {', '.join(METHODS)})")
-    for key in ("preset", "count", "lift_angle", "length_scale", "region_blend", "root_pattern"):
+    for key in ("preset", "count", "lift_angle", "length_scale", "region_blend", "root_pattern",
+                "proxy_hairs"):
         rules.FIELD_SETTINGS[key].check(getattr(request, key))
     if not (np.isfinite(request.mm_per_unit) and request.mm_per_unit > 0.0):
         raise InputError(f"metersPerUnit must be positive (got {request.mm_per_unit} mm per unit)")
@@ -131,4 +135,4 @@ def coat_request(source: "MeshInput", *, method: str, max_hairs: int | None,
         regions=tuple(Region(r.name, r.faces, r.density) for r in source.regions),
         density=density, density_scale=density_scale, hair_types=source.hair_types, method=method,
         wind_direction=tuple(float(x) for x in wind_direction), max_hairs=max_hairs,
-        root_pattern=source.params.root_pattern)
+        root_pattern=source.params.root_pattern, proxy_hairs=source.params.proxy_hairs)

@@ -66,6 +66,7 @@ class MeshHair:
     chunks : ``(curves prim name, groom.Coat)`` in the order of :func:`chunk_ranges`; grown lazily,
         so that only one chunk is in memory at a time.
     direction_map : bake the mesh's direction map so, or None for none.
+    proxy : the viewport proxy (a ``groom.Coat`` of some of the same hairs, widths scaled), or None.
     """
 
     source: MeshInput
@@ -73,6 +74,7 @@ class MeshHair:
     tangent_field: TangentField | None
     chunks: Iterable
     direction_map: DirectionMapRequest | None = None
+    proxy: object | None = None
 
 
 @dataclass(frozen=True)
@@ -96,10 +98,12 @@ class AuthoredHair:
 
 
 def author_hair(stage: Usd.Stage, hair: MeshHair, motion: CurvesMotion) -> AuthoredHair:
-    """Author one mesh's hair Xform, curves (chunk by chunk), guides, output relationship and map.
+    """Author one mesh's hair Xform, curves (chunk by chunk), proxy, guides, output relationship and map.
 
     The Xform is the mesh's sibling and copies its local transform, so the mesh-local curves sit
-    on the skin; ``motion`` binds each curves prim to the mesh's rig, or gives it its frames.
+    on the skin; ``motion`` binds each curves prim to the mesh's rig, or gives it its frames. With
+    a proxy, every curves prim has ``purpose = render`` and ``proxyPrim`` targeting ``curves_proxy``
+    (``purpose = proxy``), which is authored and moved like them.
     """
     source = hair.source
     prim = stage.GetPrimAtPath(source.prim_path)
@@ -107,13 +111,17 @@ def author_hair(stage: Usd.Stage, hair: MeshHair, motion: CurvesMotion) -> Autho
     hairs_per_type: dict = {}
     hair_xform = UsdGeom.Xform.Define(stage, xform_path)
     layers.copy_local_transform(UsdGeom.Xformable(prim), hair_xform)
+    proxy_path = xform_path.AppendChild(tokens.PROXY_CURVES) if hair.proxy is not None else None
     for name, coat in hair.chunks:
-        curves = define_curves(stage, str(xform_path.AppendChild(name)), coat, source.mesh,
-                               st=source.st, animated=motion.animated(source))
-        motion.add_curves(prim, source, curves, coat)
+        curves = _hair_curves(prim, xform_path.AppendChild(name), coat, source, motion)
+        if proxy_path is not None:
+            curves.CreatePurposeAttr(UsdGeom.Tokens.render)
+            curves.CreateProxyPrimRel().SetTargets([proxy_path])
         for type_name, n in zip(coat.type_names, np.bincount(coat.type_id,
                                                              minlength=len(coat.type_names))):
             hairs_per_type[type_name] = hairs_per_type.get(type_name, 0) + int(n)
+    if proxy_path is not None:
+        _hair_curves(prim, proxy_path, hair.proxy, source, motion).CreatePurposeAttr(UsdGeom.Tokens.proxy)
     if hair.tangent_field is not None:
         guides = field_guides(source.mesh, hair.tangent_field.vertex_vectors,
                               hair.tangent_field.vertex_normals, hair.constraints)
@@ -123,6 +131,15 @@ def author_hair(stage: Usd.Stage, hair: MeshHair, motion: CurvesMotion) -> Autho
     if hair.direction_map is not None:
         authored = _bake_map(prim, source, hair.tangent_field, hair.direction_map, authored)
     return authored
+
+
+def _hair_curves(prim: Usd.Prim, path: Sdf.Path, coat, source: MeshInput,
+                 motion: CurvesMotion) -> UsdGeom.BasisCurves:
+    """One curves prim of the mesh's hair (a chunk or the proxy), bound, clipped or posed by ``motion``."""
+    curves = define_curves(prim.GetStage(), str(path), coat, source.mesh, st=source.st,
+                           animated=motion.animated(source))
+    motion.add_curves(prim, source, curves, coat)
+    return curves
 
 
 def _bake_map(prim: Usd.Prim, source: MeshInput, tangent_field, request: DirectionMapRequest,

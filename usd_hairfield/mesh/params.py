@@ -10,6 +10,8 @@ from ..schema import tokens
 DEFAULT_EDGE_WEIGHT = 10.0
 DEFAULT_LIFT_ANGLE = 20.0
 DEFAULT_MAP_RESOLUTION = 1024
+#: Hairs in a mesh's viewport proxy: a few points each, light in any viewport (SPEC §13).
+DEFAULT_PROXY_HAIRS = 50_000
 
 
 @dataclass(frozen=True)
@@ -26,6 +28,7 @@ class HairFieldParams:
     length_scale : factor on every hair length.
     region_blend : scene units over which region densities blend.
     root_pattern : how roots are placed, ``blueNoise`` or ``follicles`` (SPEC §14).
+    proxy_hairs : hairs in the viewport proxy (at most; 0 = no proxy).
     bake_direction_map : bake the direction map for this mesh.
     direction_map_resolution : texels along each side of the map.
     """
@@ -38,5 +41,6 @@ class HairFieldParams:
     length_scale: float = 1.0
     region_blend: float = 0.0
     root_pattern: str = tokens.ROOT_PATTERN_BLUE_NOISE
+    proxy_hairs: int = DEFAULT_PROXY_HAIRS
     bake_direction_map: bool = False
     direction_map_resolution: int = DEFAULT_MAP_RESOLUTION

@@ -7,6 +7,7 @@ import os
 from pathlib import Path
 
 from ..errors import HairFieldError, InputError
+from ..groom.coat import grow_proxy
 from ..groom.request import METHODS
 from ..io import layers
 from ..io.hair_prim import DirectionMapRequest, MeshHair, author_hair, chunk_ranges
@@ -84,14 +85,20 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
 
 def _mesh_hair(job: MeshJob, mesh: SolvedMesh, opts: ProcessOptions, jobs: int, hair_path: Path,
                bar: Progress) -> MeshHair:
-    """What ``io`` authors for one mesh: its coat grown lazily, chunk by chunk, as it is written."""
-    ranges = chunk_ranges(mesh.plan.n_hairs)
-    coats = grow_chunks(job.source.mesh, mesh.tangent_field, mesh.plan, [(a, b) for _, a, b in ranges],
-                        jobs)
+    """What ``io`` authors for one mesh: its coat grown lazily, chunk by chunk, as it is written, and
+    its proxy grown once from the plan (never from the coat: the coat is never whole in memory)."""
+    plan = mesh.plan
+    ranges = chunk_ranges(plan.n_hairs)
+    coats = grow_chunks(job.source.mesh, mesh.tangent_field, plan, [(a, b) for _, a, b in ranges], jobs)
+    if plan.proxy_index is not None and len(ranges) == 1 and len(plan.proxy_index) == plan.n_hairs:
+        coats = [next(coats)]   # a small coat is its own proxy: grown once
+        proxy = coats[0]
+    else:
+        proxy = grow_proxy(job.source.mesh, mesh.tangent_field, plan)
     bake = opts.bake_maps or job.source.params.bake_direction_map
     direction_map = DirectionMapRequest(hair_path.parent, opts.map_format, opts.make_tx) if bake else None
     return MeshHair(job.source, job.constraints, mesh.tangent_field, _advancing(coats, ranges, bar),
-                    direction_map)
+                    direction_map, proxy)
 
 
 def _advancing(coats, ranges: list, bar: Progress):

@@ -191,6 +191,8 @@ FIELD_SETTINGS = {rule.key: rule for rule in (
     _positive(tokens.LENGTH_SCALE, "length_scale"),
     _non_negative(tokens.REGION_BLEND, "region_blend", "scene units"),
     Rule(tokens.ROOT_PATTERN, "root_pattern", "token", allowed=tokens.ROOT_PATTERN_TOKENS),
+    # 0 = no proxy; a proxy larger than the coat holds every hair.
+    Rule(tokens.PROXY_HAIRS, "proxy_hairs", "int", low=0, high=INT32_MAX),
     Rule(tokens.BAKE_DIRECTION_MAP, "bake_direction_map", "bool"),
     Rule(tokens.DIRECTION_MAP_RESOLUTION, "direction_map_resolution", "int", low=1,
          high=MAX_MAP_RESOLUTION, unit="texels"),

@@ -34,6 +34,7 @@ ROOT_PATTERN = "hairfield:rootPattern"
 ROOT_PATTERN_BLUE_NOISE = "blueNoise"
 ROOT_PATTERN_FOLLICLES = "follicles"
 ROOT_PATTERN_TOKENS = (ROOT_PATTERN_BLUE_NOISE, ROOT_PATTERN_FOLLICLES)   # allowedTokens (schema.usda)
+PROXY_HAIRS = "hairfield:proxyHairs"
 BAKE_DIRECTION_MAP = "hairfield:bakeDirectionMap"
 DIRECTION_MAP_RESOLUTION = "hairfield:directionMapResolution"
 OUTPUT = "hairfield:output"
@@ -77,6 +78,7 @@ def primvar_base(name: str) -> str:
 HAIR_SUFFIX = "_hair"
 CURVES = "curves"
 CURVES_CHUNK = "curves_{:04d}"
+PROXY_CURVES = "curves_proxy"                # the viewport proxy of all of a mesh's curves (SPEC §13)
 GUIDES = "field"
 HAIR_TYPE = "primvars:hairType"              # token[], uniform
 HAIR_TYPE_ID = "primvars:hairTypeId"         # int[], uniform

@@ -53,27 +53,17 @@ def _inspect_mesh(stage: Usd.Stage, prim: Usd.Prim, mm_per_unit: float) -> dict:
     if not targets:
         report["note"] = f"not processed yet (no {tokens.OUTPUT})"
         return report
-    curves = [UsdGeom.BasisCurves(p) for p in Usd.PrimRange(stage.GetPrimAtPath(targets[0]))
-              if p.IsA(UsdGeom.BasisCurves) and UsdGeom.PrimvarsAPI(p).HasPrimvar(tokens.primvar_base(tokens.HAIR_TYPE))]
+    hair_type = tokens.primvar_base(tokens.HAIR_TYPE)
+    hair_curves = [UsdGeom.BasisCurves(p) for p in Usd.PrimRange(stage.GetPrimAtPath(targets[0]))
+                   if p.IsA(UsdGeom.BasisCurves) and UsdGeom.PrimvarsAPI(p).HasPrimvar(hair_type)]
+    # The viewport proxy holds some of the same hairs again: it is reported beside the coat.
+    proxies = [c for c in hair_curves if c.ComputePurpose() == UsdGeom.Tokens.proxy]
+    curves = [c for c in hair_curves if c not in proxies]
     if not curves:
         report["note"] = f"{tokens.OUTPUT} has no hair curves"
         return report
-    types, faces, lengths, widths = [], [], [], []
-    for curve in curves:
-        primvars = UsdGeom.PrimvarsAPI(curve)
-        counts = np.asarray(curve.GetCurveVertexCountsAttr().Get(), dtype=np.int64)
-        points = np.asarray(curve.GetPointsAttr().Get(Usd.TimeCode.EarliestTime()), dtype=np.float64)
-        width = np.asarray(curve.GetWidthsAttr().Get(Usd.TimeCode.EarliestTime()), dtype=np.float64)
-        types.append(np.asarray(primvars.GetPrimvar(tokens.primvar_base(tokens.HAIR_TYPE)).ComputeFlattened(), dtype=object))
-        faces.append(np.asarray(primvars.GetPrimvar(tokens.primvar_base(tokens.ROOT_FACE)).ComputeFlattened(), np.int64))
-        starts = np.cumsum(counts) - counts
-        segment = np.linalg.norm(np.diff(points, axis=0), axis=1)
-        segment[starts[1:] - 1] = 0.0  # no segment between the last point of a hair and the next root
-        lengths.append(np.add.reduceat(np.append(segment, 0.0), starts) if len(starts) else np.zeros(0))
-        widths.append(width[starts] if len(width) == len(points) else np.full(len(counts), width[0]))
-        report["curves"].append(str(curve.GetPath()))
-    types, faces = np.concatenate(types), np.concatenate(faces)
-    lengths, widths = np.concatenate(lengths) * mm_per_unit, np.concatenate(widths) * mm_per_unit * 1000
+    types, faces, lengths, widths = _hairs(curves, mm_per_unit)
+    report["curves"] = [str(curve.GetPath()) for curve in curves]
     report["hairs"] = int(len(types))
     for name in sorted(set(types), key=lambda n: -np.count_nonzero(types == n)):
         chosen = types == name
@@ -81,11 +71,46 @@ def _inspect_mesh(stage: Usd.Stage, prim: Usd.Prim, mm_per_unit: float) -> dict:
             "hairs": int(chosen.sum()), "share": float(chosen.mean()),
             "length_mm": _stats(lengths[chosen]), "root_diameter_um": _stats(widths[chosen])}
     report["regions"] = _regions(prim, faces, mm_per_unit)
+    if proxies:
+        report["proxy"] = _proxy(proxies, len(types), float(lengths @ widths), mm_per_unit)
     count_attr = prim.GetAttribute(tokens.COUNT)
     if count_attr and (count_attr.Get() or 0) > 0:
         report["note"] = (f"{tokens.COUNT} = {count_attr.Get():,} fixes the total; the asked densities "
                           f"only set the proportions between regions")
     return report
+
+
+def _hairs(curves: list, mm_per_unit: float):
+    """Every hair of ``curves``: its type, root face, length (mm) and root diameter (µm)."""
+    types, faces, lengths, widths = [], [], [], []
+    for curve in curves:
+        primvars = UsdGeom.PrimvarsAPI(curve)
+        counts = np.asarray(curve.GetCurveVertexCountsAttr().Get(), dtype=np.int64)
+        points = np.asarray(curve.GetPointsAttr().Get(Usd.TimeCode.EarliestTime()), dtype=np.float64)
+        width = np.asarray(curve.GetWidthsAttr().Get(Usd.TimeCode.EarliestTime()), dtype=np.float64)
+        types.append(np.asarray(primvars.GetPrimvar(tokens.primvar_base(tokens.HAIR_TYPE)).ComputeFlattened(),
+                                dtype=object))
+        faces.append(np.asarray(primvars.GetPrimvar(tokens.primvar_base(tokens.ROOT_FACE)).ComputeFlattened(),
+                                np.int64))
+        starts = np.cumsum(counts) - counts
+        segment = np.linalg.norm(np.diff(points, axis=0), axis=1)
+        segment[starts[1:] - 1] = 0.0  # no segment between the last point of a hair and the next root
+        lengths.append(np.add.reduceat(np.append(segment, 0.0), starts) if len(starts) else np.zeros(0))
+        widths.append(width[starts] if len(width) == len(points) else np.full(len(counts), width[0]))
+    return (np.concatenate(types), np.concatenate(faces), np.concatenate(lengths) * mm_per_unit,
+            np.concatenate(widths) * mm_per_unit * 1000)
+
+
+def _proxy(proxies: list, coat_hairs: int, coat_cover: float, mm_per_unit: float) -> dict:
+    """The viewport proxy: its hairs, their share of the coat and how much skin it covers against it.
+
+    ``cover`` is Σ length × root diameter of the proxy over the coat's: about 1 when the proxy's
+    wider hairs cover the skin about as much as the coat.
+    """
+    types, _, lengths, widths = _hairs(proxies, mm_per_unit)
+    return {"curves": [str(c.GetPath()) for c in proxies], "hairs": int(len(types)),
+            "share": len(types) / coat_hairs if coat_hairs else 0.0,
+            "cover": float(lengths @ widths) / coat_cover if coat_cover > 0 else 0.0}
 
 
 def _regions(prim: Usd.Prim, root_faces: np.ndarray, mm_per_unit: float) -> list:
@@ -150,6 +175,11 @@ def format_report(report: dict) -> str:
                 asked = "" if row["asked_per_mm2"] is None else f"{row['asked_per_mm2']:.1f}"
                 lines.append(f"  {row['region']:<14} {row['hairs']:>10,} {row['area_mm2']:>12.1f} "
                              f"{row['density_per_mm2']:>10.2f} {asked:>8}")
+        if "proxy" in mesh:
+            proxy = mesh["proxy"]
+            lines.append(f"  viewport proxy: {', '.join(proxy['curves'])}, {proxy['hairs']:,} hairs "
+                         f"({100 * proxy['share']:.1f}% of the coat), covering {proxy['cover']:.2f}× "
+                         f"the coat's skin")
         if "directionMap" in mesh:
             found = "exists" if mesh["directionMap"]["exists"] else "MISSING"
             lines.append(f"  direction map: {mesh['directionMap']['path']} ({found})")

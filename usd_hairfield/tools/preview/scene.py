@@ -51,9 +51,11 @@ def collect_scene(stage: Usd.Stage, time: Usd.TimeCode, color_by: str, guides: b
         if not prim.IsA(UsdGeom.Mesh) and not prim.IsA(UsdGeom.BasisCurves):
             continue
         imageable = UsdGeom.Imageable(prim)
-        is_guide = imageable.ComputePurpose() == UsdGeom.Tokens.guide
-        if imageable.ComputeVisibility(time) == UsdGeom.Tokens.invisible or (
-                is_guide != (guides and prim.IsA(UsdGeom.BasisCurves))):
+        purpose = imageable.ComputePurpose()
+        is_guide = purpose == UsdGeom.Tokens.guide
+        # A renderer's view: the full coat, never its viewport proxy.
+        if (imageable.ComputeVisibility(time) == UsdGeom.Tokens.invisible or purpose == UsdGeom.Tokens.proxy
+                or is_guide != (guides and prim.IsA(UsdGeom.BasisCurves))):
             continue
         points = np.asarray(UsdGeom.PointBased(prim).GetPointsAttr().Get(time) or [], dtype=np.float64)
         if len(points) == 0:

@@ -1,0 +1,53 @@
+"""The viewport proxy (SPEC §13): an evenly spread subset of a coat's hairs, chosen from its plan.
+
+The proxy's hairs are chosen before any hair grows, the way the roots themselves were: a seeded
+white-noise pick of ``CANDIDATES_PER_HAIR`` candidates per proxy hair among the planned roots (so
+they follow the density), thinned by dart throwing with the spacing of the proxy's own density
+(``proxy_hairs / hairs`` of the coat's) to exactly the asked number. Each proxy hair is then grown
+once, exactly as in the full coat (a hair's curve depends only on the plan and its index), so a
+2-million-hair coat's proxy never needs the coat in memory; only its widths are scaled, by
+``hairs / proxy hairs``, so that the proxy covers the skin about as much as the coat (a hair covers
+about its length × its width).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from .density import DensityField
+from .roots import CANDIDATES_PER_HAIR, RADIUS_FACTOR, _dart_throw
+
+
+def proxy_subset(density: DensityField, root_triangle: np.ndarray, root_barycentric: np.ndarray,
+                 wanted: int, rng: np.random.Generator) -> np.ndarray:
+    """Sorted (k,) int64 indices of an evenly spread subset of the roots, ``k = min(wanted, roots)``.
+
+    Parameters
+    ----------
+    density : the coat's density field (hairs/mm², relative when the count is fixed).
+    root_triangle, root_barycentric : (h,) and (h, 3), the planned roots.
+    wanted : hairs in the proxy.
+    rng : seeds the pick.
+    """
+    n = len(root_triangle)
+    if wanted >= n:
+        return np.arange(n, dtype=np.int64)
+    if wanted <= 0:
+        return np.zeros(0, dtype=np.int64)
+    candidates = np.sort(rng.choice(n, size=min(n, int(np.ceil(CANDIDATES_PER_HAIR * wanted))),
+                                    replace=False))
+    tri, bary = root_triangle[candidates], root_barycentric[candidates]
+    mesh = density.mesh
+    pos = np.einsum("ij,ijk->ik", bary, mesh.points[mesh.triangles[tri]])
+    rho = density.at(tri, bary, pos) * (wanted / density.expected_hairs)   # proxy hairs/mm²
+    radius = RADIUS_FACTOR / np.sqrt(np.maximum(rho, 1e-300)) / density.mm_per_unit
+    kept = _dart_throw(pos, radius, np.zeros((0, 3)), np.zeros(0), wanted, rng)
+    return candidates[kept].astype(np.int64)
+
+
+def proxy_coat(coat, n_hairs: int):
+    """The grown proxy hairs ``coat`` of a coat of ``n_hairs``, widths scaled to cover as much skin."""
+    scale = n_hairs / max(coat.n_hairs, 1)
+    return replace(coat, widths=(coat.widths * np.float32(scale)).astype(np.float32))
