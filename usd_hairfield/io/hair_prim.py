@@ -20,7 +20,8 @@ from ..schema import tokens
 from . import layers
 from .curves import define_curves
 from .guides import define_guides, field_guides
-from .map_formats import MAPS_FOLDER, direction_map_name
+from .map_formats import MAPS_FOLDER, UDIM_PATTERN, direction_map_name
+from .udim import FIRST_TILE, faces_text, tile_layout
 
 #: Coats above this many hairs are split into curves_0000, curves_0001, … (SPEC §5).
 CHUNK_HAIRS = 1_000_000
@@ -155,14 +156,32 @@ def _bake_map(prim: Usd.Prim, source: MeshInput, tangent_field, request: Directi
         return replace(authored, warnings=(message,))
     from .maps import bake_direction_map  # OpenImageIO loads only when a map is baked
 
-    relative = f"{MAPS_FOLDER}/{direction_map_name(source.prim_path, request.file_format)}"
-    target = request.folder / relative
-    tx = target.with_suffix(".tx")
-    existed = {path: path.exists() for path in (target, tx)}
-    written = bake_direction_map(source.mesh, source.st, tangent_field, target,
-                                 resolution=source.params.direction_map_resolution,
-                                 file_format=request.file_format, make_tx=request.make_tx)
-    new_files = tuple(path for path, was in existed.items() if not was and path.exists())
+    layout = tile_layout(source.mesh, source.st)
+    tiles = layout.tiles if layout.is_udim else (None,)
+    folder = request.folder / MAPS_FOLDER
+    targets = {tile: folder / direction_map_name(source.prim_path, request.file_format, tile) for tile in tiles}
+    existed = {path: path.exists() for target in targets.values() for path in (target, target.with_suffix(".tx"))}
+    try:
+        for tile, target in targets.items():
+            bake_direction_map(source.mesh, layout.tile_st(source.st, tile or FIRST_TILE), tangent_field, target,
+                               resolution=source.params.direction_map_resolution,
+                               file_format=request.file_format, make_tx=request.make_tx)
+    finally:  # the caller removes new files if the run fails later; these, if it fails here
+        new_files = tuple(path for path, was in existed.items() if not was and path.exists())
+    name = direction_map_name(source.prim_path, request.file_format, UDIM_PATTERN if layout.is_udim else None)
     prim.CreateAttribute(tokens.DIRECTION_MAP, Sdf.ValueTypeNames.Asset, custom=False).Set(
-        Sdf.AssetPath(f"./{relative}"))
-    return replace(authored, direction_map=str(written), new_files=new_files)
+        Sdf.AssetPath(f"./{MAPS_FOLDER}/{name}"))
+    return replace(authored, direction_map=str(folder / name), new_files=new_files,
+                   warnings=authored.warnings + _tile_warnings(source.prim_path, layout))
+
+
+def _tile_warnings(mesh_path: str, layout) -> tuple[str, ...]:
+    """What a user should know about faces that straddle UDIM tiles or lie outside them."""
+    warnings = []
+    if len(layout.straddling):
+        warnings.append(f"{mesh_path}: {faces_text(layout.straddling)} of primvars:st straddle two UDIM "
+                        f"tiles; each is baked into the tile of its UV centroid")
+    if len(layout.outside):
+        warnings.append(f"{mesh_path}: {faces_text(layout.outside)} of primvars:st lie outside the UDIM "
+                        f"tiles (u in 0..10, v >= 0); their direction is not baked")
+    return tuple(warnings)

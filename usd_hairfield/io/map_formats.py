@@ -12,22 +12,26 @@ FORMAT_SUFFIXES = {"exr": ".exr", "png": ".png", "tif": ".tif"}
 _SUFFIX_FORMATS = {".exr": "exr", ".png": "png", ".tif": "tif", ".tiff": "tif"}
 #: Direction maps go to this folder beside the hair layer (SPEC §5).
 MAPS_FOLDER = "textures"
+#: Stands for the tile number in the asset path of a UDIM mesh's maps (OIIO and USD resolve it).
+UDIM_PATTERN = "<UDIM>"
 
 
-def direction_map_name(mesh_prim_path: str, file_format: str | None = None) -> str:
-    """File name (under ``textures/``) of a mesh's direction map.
+def direction_map_name(mesh_prim_path: str, file_format: str | None = None, tile=None) -> str:
+    """File name (under ``textures/``) of a mesh's direction map, or of one UDIM tile's.
 
     ``/A/B/Body`` → ``A_B_Body_direction.exr``: the prim path with ``/`` (and any character that is
-    not a letter, digit, ``-`` or ``_``, e.g. variant selections) replaced by ``_``.
+    not a letter, digit, ``-`` or ``_``, e.g. variant selections) replaced by ``_``; a tile's map
+    is ``A_B_Body_direction.1002.exr`` (``tile = UDIM_PATTERN`` gives the pattern of them all).
 
     Parameters
     ----------
     mesh_prim_path : str, the mesh's prim path.
     file_format : ``'exr'`` (default), ``'png'`` or ``'tif'``.
+    tile : None for a single map, else the tile number or :data:`UDIM_PATTERN`.
     """
     fmt = check_format(file_format or "exr")
     stem = re.sub(r"[^A-Za-z0-9_-]", "_", mesh_prim_path.strip("/")) or "mesh"
-    return f"{stem}_direction{FORMAT_SUFFIXES[fmt]}"
+    return f"{stem}_direction{'' if tile is None else f'.{tile}'}{FORMAT_SUFFIXES[fmt]}"
 
 
 def check_format(file_format: str) -> str:

@@ -14,7 +14,8 @@ Conventions (see ``docs/direction-maps.md`` for how to consume the maps):
   never blends in a zero direction.
 * **Image layout.** ``st = (0, 0)`` is the bottom-left corner of the image (USD); OIIO's row 0 is the
   top, so image row ``r`` holds ``v = 1 - (r + 0.5) / res`` and column ``c`` holds ``u = (c + 0.5) / res``
-  (texel centres). UVs outside ``[0, 1]`` are clipped away (no UDIM tiles, no wrapping).
+  (texel centres). UVs outside ``[0, 1]`` are clipped away (no wrapping); a UDIM mesh bakes one
+  map per tile, each from its tile's UVs moved into the square (:mod:`usd_hairfield.io.udim`).
 * **Overlaps.** Where islands overlap, a texel whose centre lies inside a triangle beats one the triangle
   merely touches, and among equals the triangle with the lowest index wins: the result does not depend
   on chunking.

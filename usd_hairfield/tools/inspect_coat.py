@@ -15,6 +15,7 @@ from pxr import Usd, UsdGeom
 
 from ..errors import InputError
 from ..io.layers import open_stage
+from ..io.map_formats import UDIM_PATTERN
 from ..mesh.geometry import triangle_areas
 from ..mesh.topology import build_trimesh
 from ..schema import tokens
@@ -47,9 +48,7 @@ def _inspect_mesh(stage: Usd.Stage, prim: Usd.Prim, mm_per_unit: float) -> dict:
     targets = rel.GetTargets() if rel else []
     map_attr = prim.GetAttribute(tokens.DIRECTION_MAP)
     if map_attr and map_attr.HasAuthoredValue():
-        asset = map_attr.Get()
-        report["directionMap"] = {"path": asset.path, "exists": bool(asset.resolvedPath)
-                                  and Path(asset.resolvedPath).is_file()}
+        report["directionMap"] = _direction_map(map_attr)
     if not targets:
         report["note"] = f"not processed yet (no {tokens.OUTPUT})"
         return report
@@ -78,6 +77,18 @@ def _inspect_mesh(stage: Usd.Stage, prim: Usd.Prim, mm_per_unit: float) -> dict:
         report["note"] = (f"{tokens.COUNT} = {count_attr.Get():,} fixes the total; the asked densities "
                           f"only set the proportions between regions")
     return report
+
+
+def _direction_map(attr: Usd.Attribute) -> dict:
+    """The map's asset path and whether it exists; for a ``<UDIM>`` pattern, the tiles found."""
+    asset = attr.Get()
+    if UDIM_PATTERN not in asset.path:
+        return {"path": asset.path, "exists": bool(asset.resolvedPath) and Path(asset.resolvedPath).is_file()}
+    pattern = Path(attr.GetPropertyStack(Usd.TimeCode.Default())[0].layer.ComputeAbsolutePath(asset.path))
+    before, after = pattern.name.split(UDIM_PATTERN, 1)
+    found = pattern.parent.glob(f"{before}[1-9][0-9][0-9][0-9]{after}") if pattern.parent.is_dir() else []
+    tiles = sorted(int(p.name[len(before):len(before) + 4]) for p in found)
+    return {"path": asset.path, "exists": bool(tiles), "tiles": tiles}
 
 
 def _hairs(curves: list, mm_per_unit: float):
@@ -181,6 +192,8 @@ def format_report(report: dict) -> str:
                          f"({100 * proxy['share']:.1f}% of the coat), covering {proxy['cover']:.2f}× "
                          f"the coat's skin")
         if "directionMap" in mesh:
+            tiles = mesh["directionMap"].get("tiles")
             found = "exists" if mesh["directionMap"]["exists"] else "MISSING"
+            found = f"tiles {', '.join(map(str, tiles))}" if tiles else found
             lines.append(f"  direction map: {mesh['directionMap']['path']} ({found})")
     return "\n".join(lines)
