@@ -4,7 +4,8 @@
 
 For each model it runs ``usd_hairfield.process`` (the mouse also with ``--method wind`` and with a
 baked direction map), renders the coat and the field guides with ``usd_hairfield.tools.preview``, and
-flattens the mouse's baked direction map into a picture of its direction pattern. The pictures go to
+flattens the mouse's baked direction map into a picture of its direction pattern (and that of a
+two-tile UDIM variant of the mouse, its UVs stretched over tiles 1001 and 1002). The pictures go to
 ``docs/images/``; the hair layers to ``--work`` (default ``build/pictures``, not committed).
 """
 
@@ -46,13 +47,35 @@ def main(argv=None) -> int:
                                  method="wind", wind_direction=(0.0, 0.0, -1.0))
     render_preview(wind.groomed_layer, IMAGES / "mouse_wind.png", width=640, height=480)
     flatten_direction_map(args.work / "textures" / "Mouse_Body_direction.exr", IMAGES / "mouse_flat.png")
+    udim = usd_hairfield.process(two_tile_mouse(args.work / "udim" / "kappa3_mouse.usda"), bake_maps=True)
+    tiles = [udim.hair_layer.parent / "textures" / f"Mouse_Body_direction.{tile}.exr" for tile in (1001, 1002)]
+    write_rgb(np.concatenate([flattened(tiles[0]), np.full((512, 4, 3), 1.0), flattened(tiles[1])], axis=1),
+              IMAGES / "mouse_flat_udim.png")
     for picture in sorted(IMAGES.glob("*.png")):
         print(picture.relative_to(HERE.parents[1]))
     return 0
 
 
+def two_tile_mouse(path: Path) -> Path:
+    """A copy of the mouse whose UVs are stretched twice as wide: tiles 1001 and 1002 (UDIM)."""
+    from pxr import Usd, UsdGeom
+
+    stage = Usd.Stage.Open(str(HERE / "kappa3_mouse.usda"))
+    primvar = UsdGeom.PrimvarsAPI(stage.GetPrimAtPath("/Mouse/Body")).GetPrimvar("st")
+    primvar.Set((np.asarray(primvar.Get()) * [2.0, 1.0]).astype(np.float32))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    stage.GetRootLayer().Export(str(path))
+    return path
+
+
 def flatten_direction_map(map_path: Path, output: Path, *, size: int = 512, spacing: int = 16) -> None:
-    """The flattened coat: hue = direction angle on (T, B), with a short stroke per ``spacing`` texels."""
+    """The flattened coat of :func:`flattened` written to ``output``."""
+    write_rgb(flattened(map_path, size=size, spacing=spacing), output)
+
+
+def flattened(map_path: Path, *, size: int = 512, spacing: int = 16) -> np.ndarray:
+    """(size, size, 3) the flattened coat: hue = direction angle on (T, B), a short stroke per
+    ``spacing`` texels."""
     image = oiio.ImageBuf(str(map_path))
     if image.has_error:
         raise RuntimeError(f"{map_path}: {image.geterror()}")
@@ -73,8 +96,13 @@ def flatten_direction_map(map_path: Path, output: Path, *, size: int = 512, spac
     rgb[py, px] = 0.1
     head = np.rint([xs + 0.45 * spacing * direction[:, 0], ys + 0.45 * spacing * direction[:, 1]]).astype(int)
     rgb[head[1].clip(0, size - 1), head[0].clip(0, size - 1)] = 1.0
-    out = oiio.ImageBuf(oiio.ImageSpec(size, size, 3, "uint8"))
-    out.set_pixels(oiio.ROI(0, size, 0, size, 0, 1, 0, 3), np.clip(rgb, 0, 1).astype(np.float32))
+    return rgb
+
+
+def write_rgb(rgb: np.ndarray, output: Path) -> None:
+    height, width = rgb.shape[:2]
+    out = oiio.ImageBuf(oiio.ImageSpec(width, height, 3, "uint8"))
+    out.set_pixels(oiio.ROI(0, width, 0, height, 0, 1, 0, 3), np.clip(rgb, 0, 1).astype(np.float32))
     if not out.write(str(output)):
         raise RuntimeError(f"{output}: {out.geterror()}")
 
