@@ -113,3 +113,18 @@ def test_a_single_tile_mesh_keeps_its_one_map_and_name(tmp_path):
     groomed = Usd.Stage.Open(str(result.groomed_layer))
     asset = groomed.GetPrimAtPath("/World/Strip").GetAttribute("hairfield:directionMap").Get()
     assert asset.path == "./textures/World_Strip_direction.exr"
+
+
+def test_a_tile_that_cannot_be_written_leaves_no_map_behind(tmp_path):
+    from usd_hairfield.errors import HairFieldError
+
+    path = _strip(tmp_path / "strip.usda")
+    (tmp_path / "textures" / "World_Strip_direction.1002.exr").mkdir(parents=True)   # in the way
+    try:
+        usd_hairfield.process(path)
+    except HairFieldError as error:
+        assert "World_Strip_direction.1002.exr" in str(error)
+    else:
+        raise AssertionError("the blocked tile should fail the run")
+    assert sorted(p.name for p in (tmp_path / "textures").iterdir()) == ["World_Strip_direction.1002.exr"]
+    assert not (tmp_path / "strip.hair.usdc").exists()

@@ -159,15 +159,21 @@ def _bake_map(prim: Usd.Prim, source: MeshInput, tangent_field, request: Directi
     layout = tile_layout(source.mesh, source.st)
     tiles = layout.tiles if layout.is_udim else (None,)
     folder = request.folder / MAPS_FOLDER
-    targets = {tile: folder / direction_map_name(source.prim_path, request.file_format, tile) for tile in tiles}
-    existed = {path: path.exists() for target in targets.values() for path in (target, target.with_suffix(".tx"))}
+    targets = {tile: folder / direction_map_name(source.prim_path, request.file_format, tile)
+               for tile in tiles}
+    existed = {path: path.exists() for target in targets.values()
+               for path in (target, target.with_suffix(".tx"))}
     try:
         for tile, target in targets.items():
-            bake_direction_map(source.mesh, layout.tile_st(source.st, tile or FIRST_TILE), tangent_field, target,
-                               resolution=source.params.direction_map_resolution,
+            bake_direction_map(source.mesh, layout.tile_st(source.st, tile or FIRST_TILE), tangent_field,
+                               target, resolution=source.params.direction_map_resolution,
                                file_format=request.file_format, make_tx=request.make_tx)
-    finally:  # the caller removes new files if the run fails later; these, if it fails here
-        new_files = tuple(path for path, was in existed.items() if not was and path.exists())
+    except BaseException:  # a tile that fails leaves none of the mesh's new maps behind
+        for path, was in existed.items():
+            if not was:
+                path.unlink(missing_ok=True)
+        raise
+    new_files = tuple(path for path, was in existed.items() if not was and path.exists())
     name = direction_map_name(source.prim_path, request.file_format, UDIM_PATTERN if layout.is_udim else None)
     prim.CreateAttribute(tokens.DIRECTION_MAP, Sdf.ValueTypeNames.Asset, custom=False).Set(
         Sdf.AssetPath(f"./{MAPS_FOLDER}/{name}"))
