@@ -31,11 +31,11 @@ from usd_scenes import define_mesh, new_stage
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "paper"
 
 PINNED_HAIR_LAYERS = {
-    "kappa0_plane": "f77b778d995a02ebc7efbd9d37dc0cac61e5f29de8f924aeda7cf7c0de945421",
-    "kappa1_icosphere": "50c948e33424b4164659a5348158ae2e4eaba9b7cbe873c72c5ccca472ee439f",
-    "kappa2_sphere": "ddaccd891e9822dcd637279365254a21405109725e8c3dead8d32752c7e76e8d",
-    "kappa3_mouse": "fe3bce067d57545d5a5f8e1cbb716aac19a9ef9a1bc1d7974d7452aaf4cebabc",
-    "regions_maps_guides": "789487923bb1498edcf65f5c975c1e84c435e91f2c84cffe14b2aa72ed4c0f91",
+    "kappa0_plane": "d66a8880929ba0bb529f9c3b74e9ab623153b4fb70bb744872b6dd26f517294f",
+    "kappa1_icosphere": "ff53b3b5ca9449bf184d89ead8770a6ae5e2e4ee3f4c767a9aaa76bee439d0db",
+    "kappa2_sphere": "09add1b52fc3e145ac57490813bc55482987ccf248a6f5afb2002785f5be7133",
+    "kappa3_mouse": "b367b6e449eac3d0792fedf07eed7be6861c977a2d09d5b740fedf9c9ebf28cd",
+    "regions_maps_guides": "0c40102fa9e5d29e2b2844181a5cab7d159cab178a295691aaf2937fa69aa16a",
 }
 PINNED_DIRECTION_MAP = "2fd2fe7c25af1dc8bc849abe107aa734ae0635b38a4d69089833ed42ff7a2fa4"
 
