@@ -12,7 +12,10 @@ the installed usd-core; the direction map is hashed by its pixels as OpenImageIO
 from __future__ import annotations
 
 import hashlib
+import os
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -28,11 +31,11 @@ from usd_scenes import define_mesh, new_stage
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "paper"
 
 PINNED_HAIR_LAYERS = {
-    "kappa0_plane": "f77b778d995a02ebc7efbd9d37dc0cac61e5f29de8f924aeda7cf7c0de945421",
-    "kappa1_icosphere": "2fc409e5a16dbc506e61294af9682bd3537df987dfdc91f464548614c15d30ba",
-    "kappa2_sphere": "81ca28da879967c917764ee340b022e2ab755f17d7e5f1f834398adbfdbe0d21",
-    "kappa3_mouse": "fc3a7b74d18d5d1bd9d008765c92bd62d7b8b96fc6739447d7ac7442839f1e82",
-    "regions_maps_guides": "d220c63840516321da9854433142002de7704f7d56600c73fb712dd2c194a742",
+    "kappa0_plane": "d66a8880929ba0bb529f9c3b74e9ab623153b4fb70bb744872b6dd26f517294f",
+    "kappa1_icosphere": "690d6b00b66cb41b566e8f6744bc7cc2a2fda3adec3c3b98e72b67027e2e94de",
+    "kappa2_sphere": "09add1b52fc3e145ac57490813bc55482987ccf248a6f5afb2002785f5be7133",
+    "kappa3_mouse": "0e12f4acd7a01b74958e564fa231913d4e42248712c396b2ff4900227a8a3340",
+    "regions_maps_guides": "0c40102fa9e5d29e2b2844181a5cab7d159cab178a295691aaf2937fa69aa16a",
 }
 PINNED_DIRECTION_MAP = "2fd2fe7c25af1dc8bc849abe107aa734ae0635b38a4d69089833ed42ff7a2fa4"
 
@@ -84,3 +87,18 @@ def test_coat_with_maps_regions_and_guides_is_pinned(tmp_path):
     pixels = np.ascontiguousarray(image.get_pixels(oiio.FLOAT), dtype=np.float32)
     assert not image.has_error and pixels.shape == (64, 64, 4)
     assert hashlib.sha256(pixels.tobytes()).hexdigest() == PINNED_DIRECTION_MAP
+
+
+def test_the_bytes_do_not_depend_on_the_machines_thread_count(tmp_path):
+    """The same input gives the same bytes on a laptop and on a 64-core farm node: BLAS threads
+    must not change the order of any sum the field solve makes."""
+    source = tmp_path / "kappa2_sphere.usda"
+    shutil.copy(EXAMPLES / source.name, source)
+    written = []
+    for threads in ("1", "3"):
+        out = tmp_path / threads / "sphere.hair.usdc"
+        env = {**os.environ, "OPENBLAS_NUM_THREADS": threads, "OMP_NUM_THREADS": threads}
+        subprocess.run([sys.executable, "-m", "usd_hairfield.cli", "process", str(source), "-o", str(out),
+                        "--quiet"], check=True, env=env, cwd=Path(__file__).resolve().parent.parent)
+        written.append(out.read_bytes())
+    assert written[0] == written[1]

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Iterable
+from typing import Iterable, Protocol
 
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom
@@ -20,8 +20,8 @@ from ..schema import tokens
 from . import layers
 from .curves import define_curves
 from .guides import define_guides, field_guides
-from .map_formats import MAPS_FOLDER, direction_map_name
-from .posed_curves import mesh_poses, pose_curves
+from .map_formats import MAPS_FOLDER, UDIM_PATTERN, direction_map_name
+from .udim import FIRST_TILE, faces_text, tile_layout
 
 #: Coats above this many hairs are split into curves_0000, curves_0001, … (SPEC §5).
 CHUNK_HAIRS = 1_000_000
@@ -34,6 +34,16 @@ def chunk_ranges(count: int, chunk: int | None = None) -> list[tuple[str, int, i
         return [(tokens.CURVES, 0, count)]
     starts = range(0, count, chunk)
     return [(tokens.CURVES_CHUNK.format(i), s, min(s + chunk, count)) for i, s in enumerate(starts)]
+
+
+class CurvesMotion(Protocol):
+    """How a mesh's hair moves (``pipeline.motion.Motion``): bound to its rig, clipped or static."""
+
+    def animated(self, source: MeshInput) -> bool:
+        """Whether the hair's points are authored per frame (or by clips), not once."""
+
+    def add_curves(self, prim: Usd.Prim, source: MeshInput, curves: UsdGeom.BasisCurves, coat) -> None:
+        """Bind, clip or pose one curves prim just defined for ``coat``."""
 
 
 @dataclass(frozen=True)
@@ -57,6 +67,7 @@ class MeshHair:
     chunks : ``(curves prim name, groom.Coat)`` in the order of :func:`chunk_ranges`; grown lazily,
         so that only one chunk is in memory at a time.
     direction_map : bake the mesh's direction map so, or None for none.
+    proxy : the viewport proxy (a ``groom.Coat`` of some of the same hairs, widths scaled), or None.
     """
 
     source: MeshInput
@@ -64,6 +75,7 @@ class MeshHair:
     tangent_field: TangentField | None
     chunks: Iterable
     direction_map: DirectionMapRequest | None = None
+    proxy: object | None = None
 
 
 @dataclass(frozen=True)
@@ -86,26 +98,31 @@ class AuthoredHair:
     warnings: tuple[str, ...] = ()
 
 
-def author_hair(stage: Usd.Stage, hair: MeshHair) -> AuthoredHair:
-    """Author one mesh's hair Xform, curves (chunk by chunk), guides, output relationship and map.
+def author_hair(stage: Usd.Stage, hair: MeshHair, motion: CurvesMotion) -> AuthoredHair:
+    """Author one mesh's hair Xform, curves (chunk by chunk), proxy, guides, output relationship and map.
 
     The Xform is the mesh's sibling and copies its local transform, so the mesh-local curves sit
-    on the skin; a deforming mesh's curves get their points on every time sample.
+    on the skin; ``motion`` binds each curves prim to the mesh's rig, or gives it its frames. With
+    a proxy, every curves prim has ``purpose = render`` and ``proxyPrim`` targeting ``curves_proxy``
+    (``purpose = proxy``), which is authored and moved like them.
     """
     source = hair.source
     prim = stage.GetPrimAtPath(source.prim_path)
     xform_path = layers.hair_xform_path(prim.GetPath(), tokens.HAIR_SUFFIX)
-    poses = mesh_poses(prim, source)
     hairs_per_type: dict = {}
     hair_xform = UsdGeom.Xform.Define(stage, xform_path)
     layers.copy_local_transform(UsdGeom.Xformable(prim), hair_xform)
+    proxy_path = xform_path.AppendChild(tokens.PROXY_CURVES) if hair.proxy is not None else None
     for name, coat in hair.chunks:
-        curves = define_curves(stage, str(xform_path.AppendChild(name)), coat, source.mesh,
-                               st=source.st, animated=bool(poses))
-        pose_curves(curves, coat, source.mesh, poses)
+        curves = _hair_curves(prim, xform_path.AppendChild(name), coat, source, motion)
+        if proxy_path is not None:
+            curves.CreatePurposeAttr(UsdGeom.Tokens.render)
+            curves.CreateProxyPrimRel().SetTargets([proxy_path])
         for type_name, n in zip(coat.type_names, np.bincount(coat.type_id,
                                                              minlength=len(coat.type_names))):
             hairs_per_type[type_name] = hairs_per_type.get(type_name, 0) + int(n)
+    if proxy_path is not None:
+        _hair_curves(prim, proxy_path, hair.proxy, source, motion).CreatePurposeAttr(UsdGeom.Tokens.proxy)
     if hair.tangent_field is not None:
         guides = field_guides(source.mesh, hair.tangent_field.vertex_vectors,
                               hair.tangent_field.vertex_normals, hair.constraints)
@@ -115,6 +132,15 @@ def author_hair(stage: Usd.Stage, hair: MeshHair) -> AuthoredHair:
     if hair.direction_map is not None:
         authored = _bake_map(prim, source, hair.tangent_field, hair.direction_map, authored)
     return authored
+
+
+def _hair_curves(prim: Usd.Prim, path: Sdf.Path, coat, source: MeshInput,
+                 motion: CurvesMotion) -> UsdGeom.BasisCurves:
+    """One curves prim of the mesh's hair (a chunk or the proxy), bound, clipped or posed by ``motion``."""
+    curves = define_curves(prim.GetStage(), str(path), coat, source.mesh, st=source.st,
+                           animated=motion.animated(source))
+    motion.add_curves(prim, source, curves, coat)
+    return curves
 
 
 def _bake_map(prim: Usd.Prim, source: MeshInput, tangent_field, request: DirectionMapRequest,
@@ -130,14 +156,38 @@ def _bake_map(prim: Usd.Prim, source: MeshInput, tangent_field, request: Directi
         return replace(authored, warnings=(message,))
     from .maps import bake_direction_map  # OpenImageIO loads only when a map is baked
 
-    relative = f"{MAPS_FOLDER}/{direction_map_name(source.prim_path, request.file_format)}"
-    target = request.folder / relative
-    tx = target.with_suffix(".tx")
-    existed = {path: path.exists() for path in (target, tx)}
-    written = bake_direction_map(source.mesh, source.st, tangent_field, target,
-                                 resolution=source.params.direction_map_resolution,
-                                 file_format=request.file_format, make_tx=request.make_tx)
+    layout = tile_layout(source.mesh, source.st)
+    tiles = layout.tiles if layout.is_udim else (None,)
+    folder = request.folder / MAPS_FOLDER
+    targets = {tile: folder / direction_map_name(source.prim_path, request.file_format, tile)
+               for tile in tiles}
+    existed = {path: path.exists() for target in targets.values()
+               for path in (target, target.with_suffix(".tx"))}
+    try:
+        for tile, target in targets.items():
+            bake_direction_map(source.mesh, layout.tile_st(source.st, tile or FIRST_TILE), tangent_field,
+                               target, resolution=source.params.direction_map_resolution,
+                               file_format=request.file_format, make_tx=request.make_tx)
+    except BaseException:  # a tile that fails leaves none of the mesh's new maps behind
+        for path, was in existed.items():
+            if not was:
+                path.unlink(missing_ok=True)
+        raise
     new_files = tuple(path for path, was in existed.items() if not was and path.exists())
+    name = direction_map_name(source.prim_path, request.file_format, UDIM_PATTERN if layout.is_udim else None)
     prim.CreateAttribute(tokens.DIRECTION_MAP, Sdf.ValueTypeNames.Asset, custom=False).Set(
-        Sdf.AssetPath(f"./{relative}"))
-    return replace(authored, direction_map=str(written), new_files=new_files)
+        Sdf.AssetPath(f"./{MAPS_FOLDER}/{name}"))
+    return replace(authored, direction_map=str(folder / name), new_files=new_files,
+                   warnings=authored.warnings + _tile_warnings(source.prim_path, layout))
+
+
+def _tile_warnings(mesh_path: str, layout) -> tuple[str, ...]:
+    """What a user should know about faces that straddle UDIM tiles or lie outside them."""
+    warnings = []
+    if len(layout.straddling):
+        warnings.append(f"{mesh_path}: {faces_text(layout.straddling)} of primvars:st straddle two UDIM "
+                        f"tiles; each is baked into the tile of its UV centroid")
+    if len(layout.outside):
+        warnings.append(f"{mesh_path}: {faces_text(layout.outside)} of primvars:st lie outside the UDIM "
+                        f"tiles (u in 0..10, v >= 0); their direction is not baked")
+    return tuple(warnings)

@@ -24,6 +24,11 @@ class ProcessOptions:
         value. The default is 1: on two cores, shipping grown chunks back from workers costs about
         what it saves (``benchmarks/RESULTS.md``); more meshes or more cores gain more.
     progress : show a progress display on a terminal.
+    frames : ``"A:B"`` or ``(A, B)``: write only the value clips of frames A…B (inclusive) of moving
+        hair; the hair and groomed layers are the same whichever frames are computed (SPEC §10).
+    bake_skinning : write the hair of UsdSkel-rigged meshes as value clips, without a skel binding.
+    scheduler : address of a running Dask distributed scheduler: the meshes' fields and plans and the
+        frames' hair run there as tasks (same bytes as a local run); None runs here.
     """
 
     bake_maps: bool = False
@@ -35,3 +40,6 @@ class ProcessOptions:
     wind_direction: tuple | None = None
     jobs: int = 1
     progress: bool = False
+    frames: str | tuple | None = None
+    bake_skinning: bool = False
+    scheduler: str | None = None

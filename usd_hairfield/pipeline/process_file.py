@@ -7,10 +7,14 @@ import os
 from pathlib import Path
 
 from ..errors import HairFieldError, InputError
+from ..groom.coat import grow_proxy
+from ..groom.request import METHODS
 from ..io import layers
 from ..io.hair_prim import DirectionMapRequest, MeshHair, author_hair, chunk_ranges
 from ..progress import Progress
+from . import distributed
 from .jobs import MeshJob, SolvedMesh, groomable_meshes, read_job, solve_job
+from .motion import Motion
 from .options import ProcessOptions
 from .parallel import grow_chunks, parallel_map, worker_count
 from .results import MeshResult, ProcessResult
@@ -34,8 +38,8 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
         With file, prim and problem; nothing is written then.
     """
     opts = ProcessOptions(**options)
-    if opts.method not in ("field", "wind"):
-        raise InputError(f"unknown method {opts.method!r} (use 'field' or 'wind')")
+    if opts.method not in METHODS:
+        raise InputError(f"unknown method {opts.method!r} (use {' or '.join(map(repr, METHODS))})")
     if opts.jobs < 0:
         raise InputError(f"jobs must be 0 (one per core) or more (got {opts.jobs})")
     jobs = worker_count(opts.jobs)
@@ -45,22 +49,28 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
     layers.check_writable(hair_path)
     stage, hair = layers.authoring_stage(input_layer)
     new_files: list[Path] = []
+    tasks = distributed.runner(opts.scheduler)  # an unreachable scheduler fails here, before any work
     try:
         mesh_jobs = [read_job(prim, opts) for prim in groomable_meshes(stage, input_path)]
-        solved = parallel_map(solve_job, mesh_jobs, jobs)
+        motion = Motion(stage, hair_path, frames=opts.frames, bake_skinning=opts.bake_skinning,
+                        runner=tasks)
+        motion.prepare(mesh_jobs)
+        solved = (tasks.map(solve_job, mesh_jobs) if opts.scheduler
+                  else parallel_map(solve_job, mesh_jobs, jobs))
         results = []
         with Progress(sum(mesh.plan.n_hairs for mesh in solved) or 1, "usdhair: grooming",
                       enabled=opts.progress) as bar:
             for job, mesh in zip(mesh_jobs, solved):
                 for message in mesh.warnings:
                     log.warning(message)
-                authored = author_hair(stage, _mesh_hair(job, mesh, opts, jobs, hair_path, bar))
+                authored = author_hair(stage, _mesh_hair(job, mesh, opts, jobs, hair_path, bar), motion)
                 new_files.extend(authored.new_files)
                 for message in authored.warnings:
                     log.warning(message)
                 results.append(MeshResult(job.prim_path, authored.xform_path, int(mesh.plan.n_hairs),
                                           authored.hairs_per_type, mesh.warnings + authored.warnings,
                                           authored.direction_map))
+        motion.finish()
         layers.save_layers(hair, input_path, hair_path, groomed_path)
     except BaseException as exc:
         for written in new_files:  # an error leaves no new file behind
@@ -68,19 +78,27 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
         if isinstance(exc, HairFieldError):
             raise exc.located(file=str(input_path))
         raise
+    finally:
+        tasks.close()
     return ProcessResult(input_path, hair_path, groomed_path, tuple(results))
 
 
 def _mesh_hair(job: MeshJob, mesh: SolvedMesh, opts: ProcessOptions, jobs: int, hair_path: Path,
                bar: Progress) -> MeshHair:
-    """What ``io`` authors for one mesh: its coat grown lazily, chunk by chunk, as it is written."""
-    ranges = chunk_ranges(mesh.plan.n_hairs)
-    coats = grow_chunks(job.source.mesh, mesh.tangent_field, mesh.plan, [(a, b) for _, a, b in ranges],
-                        jobs)
+    """What ``io`` authors for one mesh: its coat grown lazily, chunk by chunk, as it is written, and
+    its proxy grown once from the plan (never from the coat: the coat is never whole in memory)."""
+    plan = mesh.plan
+    ranges = chunk_ranges(plan.n_hairs)
+    coats = grow_chunks(job.source.mesh, mesh.tangent_field, plan, [(a, b) for _, a, b in ranges], jobs)
+    if plan.proxy_index is not None and len(ranges) == 1 and len(plan.proxy_index) == plan.n_hairs:
+        coats = [next(coats)]   # a small coat is its own proxy: grown once
+        proxy = coats[0]
+    else:
+        proxy = grow_proxy(job.source.mesh, mesh.tangent_field, plan)
     bake = opts.bake_maps or job.source.params.bake_direction_map
     direction_map = DirectionMapRequest(hair_path.parent, opts.map_format, opts.make_tx) if bake else None
     return MeshHair(job.source, job.constraints, mesh.tangent_field, _advancing(coats, ranges, bar),
-                    direction_map)
+                    direction_map, proxy)
 
 
 def _advancing(coats, ranges: list, bar: Progress):

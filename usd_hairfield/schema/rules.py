@@ -193,6 +193,8 @@ FIELD_SETTINGS = {rule.key: rule for rule in (
     # 0 = no pull, 1 = the free part of long hair hangs (SPEC §9); more would be more than hanging.
     Rule(tokens.GRAVITY, "gravity", "float", low=0.0, high=1.0),
     Rule(tokens.ROOT_PATTERN, "root_pattern", "token", allowed=tokens.ROOT_PATTERN_TOKENS),
+    # 0 = no proxy; a proxy larger than the coat holds every hair.
+    Rule(tokens.PROXY_HAIRS, "proxy_hairs", "int", low=0, high=INT32_MAX),
     Rule(tokens.BAKE_DIRECTION_MAP, "bake_direction_map", "bool"),
     Rule(tokens.DIRECTION_MAP_RESOLUTION, "direction_map_resolution", "int", low=1,
          high=MAX_MAP_RESOLUTION, unit="texels"),
@@ -260,6 +262,21 @@ class PrimvarRule:
 
     def negative_problem(self, count: int, minimum: float) -> str:
         return f"{self.name} has {count} negative {self.negative} (min {minimum:g})"
+
+    def value_problems(self, values) -> list[str]:
+        """The problems of a primvar's flattened values (a float array): non-finite values, and
+        negative ones where the rule forbids them."""
+        import numpy as np
+
+        values = np.asarray(values, dtype=np.float64)
+        found = []
+        bad = ~np.isfinite(values)
+        if bad.any():
+            found.append(self.non_finite_problem(int(bad.sum()), int(np.argmax(bad))))
+        negative = values < 0
+        if self.negative and negative.any():
+            found.append(self.negative_problem(int(negative.sum()), float(values[negative].min())))
+        return found
 
 
 PRIMVARS = {rule.name: rule for rule in (
