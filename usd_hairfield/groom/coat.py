@@ -25,8 +25,9 @@ from .proxy import proxy_coat, proxy_subset
 from .request import CoatRequest, check_request
 from .roots import blue_noise_roots, white_noise_roots
 from .sampling import allocate
-from .reach import reach_table
+from .reach import face_lean, reach_table
 from .shapes import LAID_SEGMENTS, SIZE_CUT, TypeTable, grow_shapes
+from .skin import skin_walk
 from .streamlines import Skin, walk_moves
 
 
@@ -241,7 +242,8 @@ def skin_of(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, tri: np.ndarray,
     rise = lift - 0.5 * float(np.max(np.minimum(table.droop, lift)[present], initial=0.0))
     down = normalize_rows(np.asarray(plan.request.down, dtype=np.float64)[None])[0]
     return Skin(mesh, field, tri, bary, root, direction, normal, reach_table(mesh, reach, rise), down,
-                float(plan.request.gravity), walk_moves(mesh, reach / LAID_SEGMENTS))
+                float(plan.request.gravity), walk_moves(mesh, reach / LAID_SEGMENTS),
+                face_lean(mesh, field, skin_walk(mesh).face_normal))
 
 
 def grow_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -> Coat:

@@ -39,8 +39,11 @@ SAMPLES_PER_REACH = 8
 FALL_ANGLE = np.radians(40.0)
 #: Skin faces the same way as the root's when their normals' cosine is above this.
 FACING = -0.5
-#: Points nearer than this many times a triangle's size to its centre are left to the curvature.
-NEAR = 3.0
+#: Points nearer than this many times a triangle's size to its centre are left to the curvature
+#: (and the root's tilt): on the mouse at lengthScale 1, 3 made 5 % of the hairs streamlines for
+#: tips that graze a fold, 3.75 makes 1.6 % (sampled points inside the body: 0.45 % against 0.25 %;
+#: all hairs straight: 0.51 %).
+NEAR = 3.75
 #: Skin rising to within this (radians) of a hair's lowest line meets it.
 RISE_MARGIN = np.radians(0.0)
 #: The least angle (radians) a hair keeps over its root's face: the polygonal skin is the skin.
@@ -63,6 +66,11 @@ class ReachTable:
     first: np.ndarray
     second: np.ndarray
 
+    @property
+    def least(self) -> np.ndarray:
+        """(m,) the shortest free length of every triangle over its sectors."""
+        return self.free.min(axis=1, initial=np.inf)
+
     @classmethod
     def of(cls, mesh: TriMesh, reach: float, rise: float) -> "ReachTable":
         """The table for hairs up to ``reach`` long (scene units) whose lowest line rises at ``rise``
@@ -77,29 +85,34 @@ class ReachTable:
         second = np.cross(normal, first)
         free = np.full((len(centre), SECTORS), np.inf)
         samples = _samples(mesh.points, reach / SAMPLES_PER_REACH)
-        point_normal = normals[samples]
         radius = reach + float(spread.max(initial=0.0))
         if len(centre) and len(samples) and radius > 0.0:
-            i, j = close_pairs(centre, radius, mesh.points[samples])
-            gap = mesh.points[samples[j]] - centre[i]
-            height = np.einsum("ij,ij->i", gap, normal[i])
-            x = np.einsum("ij,ij->i", gap, first[i])
-            y = np.einsum("ij,ij->i", gap, second[i])
-            flat = np.hypot(x, y)
-            slope = np.arctan2(height, flat)
-            distance = np.hypot(flat, height)
+            i, j, x, y, height = _relief(centre, normal, first, second, mesh.points[samples], radius)
+            flat = np.sqrt(x * x + y * y)
+            # Slopes compared as tangents (no arctan over every pair). Within a couple of edges the
+            # shape is the root face's (root_tilt): the points' angles there are the mesh's facets,
+            # not the skin's bends.
+            rises = height > np.tan(rise - RISE_MARGIN) * flat
+            falls = np.flatnonzero(height < -np.tan(FALL_ANGLE) * flat)
             # Skin falls away only where it faces the same way: the far side of a leg or an ear
             # lies below the tangent plane too, and a straight hair passes far over it.
-            facing = np.einsum("ij,ij->i", point_normal[j], normal[i]) > FACING
-            # Within a couple of edges the shape is the root face's (root_tilt); the points' angles
-            # there are the mesh's facets, not the skin's bends.
-            blocked = ((slope > rise - RISE_MARGIN) | ((slope < -FALL_ANGLE) & facing)) & (
-                distance > NEAR * spread[i])
-            sector = _sector(x[blocked], y[blocked])
-            np.minimum.at(free.reshape(-1), i[blocked] * SECTORS + sector, distance[blocked])
+            rises[falls] = np.einsum("ij,ij->i", normals[samples[j[falls]]], normal[i[falls]]) > FACING
+            blocked = np.flatnonzero(rises)
+            i, x, y, height, flat = i[blocked], x[blocked], y[blocked], height[blocked], flat[blocked]
+            distance = np.hypot(flat, height)
+            far = distance > NEAR * spread[i]
+            np.minimum.at(free.reshape(-1), i[far] * SECTORS + _sector(x[far], y[far]), distance[far])
         # From any point of the triangle, not only its centre: a root is up to ``spread`` away.
         free = np.maximum(free - spread[:, None], 0.0)
         return cls(free, first, second)
+
+    def too_long(self, tri: np.ndarray, direction: np.ndarray, length: np.ndarray) -> np.ndarray:
+        """(h,) bool: hairs of ``length`` (h,) from ``tri`` along ``direction`` longer than their
+        :meth:`free_length`; only those longer than their triangle's :attr:`least` look it up."""
+        longer = length > self.least[tri]
+        rows = np.flatnonzero(longer)
+        longer[rows] = length[rows] > self.free_length(tri[rows], direction[rows])
+        return longer
 
     def free_length(self, tri: np.ndarray, direction: np.ndarray) -> np.ndarray:
         """(h,) how long a straight hair from triangle ``tri`` heading along ``direction`` may be."""
@@ -110,6 +123,36 @@ class ReachTable:
         # The neighbouring sector on the side the direction is nearer: the hair sees ±half a sector.
         other = (sector + np.where(angle - sector < 0.5, -1, 1)) % SECTORS
         return np.minimum(self.free[tri, sector], self.free[tri, other])
+
+
+#: Up to this many (triangle, sample) pairs, every pair is looked at by matrix products: a small
+#: mesh's pairs cost less so than searching them out.
+DENSE_PAIRS = 1 << 22
+
+
+def _relief(centre: np.ndarray, normal: np.ndarray, first: np.ndarray, second: np.ndarray,
+            points: np.ndarray, radius: float) -> tuple[np.ndarray, ...]:
+    """The skin points within ``radius`` of each triangle's centre, in that centre's frame.
+
+    Returns ``i``, ``j`` (q,) the centre and the point of each pair; ``x``, ``y``, ``height`` (q,)
+    the point's offset along ``first``, ``second`` and ``normal`` (scene units). A small mesh's
+    pairs come from matrix products in float32 (a table of hair lengths needs no more), a large
+    one's from :func:`.pairs.close_pairs`.
+    """
+    if len(centre) * len(points) <= DENSE_PAIRS:
+        frame = np.concatenate([first, second, normal]).astype(np.float32)        # (3m, 3)
+        offset = frame @ points.T.astype(np.float32)
+        offset -= np.einsum("ij,ij->i", frame, np.tile(centre, (3, 1)).astype(np.float32))[:, None]
+        x, y, height = np.split(offset, 3)
+        close = x * x
+        close += y * y
+        close += height * height
+        i, j = np.nonzero(close < np.float32(radius * radius))
+        return i, j, x[i, j], y[i, j], height[i, j]
+    i, j = close_pairs(centre, radius, points)
+    gap = points[j] - centre[i]
+    return (i, j, np.einsum("ij,ij->i", gap, first[i]), np.einsum("ij,ij->i", gap, second[i]),
+            np.einsum("ij,ij->i", gap, normal[i]))
 
 
 def _sector(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -140,6 +183,21 @@ def root_tilt(face_normal: np.ndarray, direction: np.ndarray, normal: np.ndarray
                        np.einsum("ij,ij->i", normal, face_normal))
     # The clearance grows with the rise from 0: a flat face (a plane) leaves every hair as drawn.
     return np.maximum(rise + np.clip(rise, 0.0, FACE_CLEARANCE) - lowest, 0.0)
+
+
+def face_lean(mesh: TriMesh, field, face_normal: np.ndarray) -> np.ndarray:
+    """(m,) radians: a bound on :func:`root_tilt`'s rise plus clearance for any root of each triangle.
+
+    A root's smooth normal is a positive blend of its corners' (``field.normals`` at the corners),
+    so it leans from the face's normal ``face_normal`` (m, 3) no more than the farthest corner's,
+    and the face rises across a hair's plane by at most that lean.
+    """
+    m = len(mesh.triangles)
+    corner = np.asarray(field.normals(mesh, np.repeat(np.arange(m), 3), np.tile(np.eye(3), (m, 1))),
+                        dtype=np.float64).reshape(m, 3, 3)
+    cosine = np.einsum("mki,mi->mk", corner, face_normal).min(axis=1, initial=1.0)
+    lean = np.arccos(np.clip(cosine, -1.0, 1.0))
+    return lean + np.minimum(lean, FACE_CLEARANCE)
 
 
 _TABLES: "weakref.WeakKeyDictionary[TriMesh, dict]" = weakref.WeakKeyDictionary()

@@ -160,35 +160,83 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
     spread = table.bends_max[type_id] - table.bends[type_id] + 1
     bends = table.bends[type_id] + np.minimum((hair_uniforms(salt, hair, 4) * spread).astype(np.int64),
                                               spread - 1)
-    free = skin.free() if skin is not None else None
-    laid = None if free is None else length > free
-    if laid is None or not laid.any():
-        tilt = skin.tilt(lift - np.minimum(table.droop[type_id], lift)) if skin is not None else None
-        return _drawn(root, direction, normal, type_id, hair, salt, table, lift, length, diameter,
-                      bends, tilt)
+    laid = skin.too_long(length) if skin is not None else np.zeros(len(type_id), dtype=bool)
+    pieces = bends + 1
+    counts = hair_point_counts(pieces, laid)
+    # One output for both groups, each hair's run at its place in hair order: no merging copy.
+    out = Curves(counts)
+    drawn = np.flatnonzero(~laid) if laid.any() else slice(None)
+    lowest = lift - np.minimum(table.droop[type_id], lift)
+    tilt = skin.tilt(lowest[drawn], drawn) if skin is not None else None
     # Two groups, each on its own (hair, segment) grid: the streamlines' longer rows do not widen
     # the grid of the others, and a hair's bytes do not depend on its group's widest row.
-    drawn = np.flatnonzero(~laid)
+    # float32 at once, the drawn points' precision: the group's copies hold half the memory.
+    root32, direction32, normal32 = (np.asarray(a[drawn], dtype=np.float32) for a in (root, direction, normal))
+    _drawn(root32, direction32, normal32, type_id[drawn], hair[drawn], salt, table,
+           lift, length[drawn], diameter[drawn], pieces[drawn], tilt, out.part(drawn))
     rows = np.flatnonzero(laid)
-    parts = []
-    if len(drawn):
-        tilt = skin.tilt(lift - np.minimum(table.droop[type_id[drawn]], lift), drawn)
-        parts.append(_drawn(root[drawn], direction[drawn], normal[drawn], type_id[drawn], hair[drawn],
-                            salt, table, lift, length[drawn], diameter[drawn], bends[drawn], tilt))
-    grid = _segments(type_id[rows], hair[rows], salt, table, lift, length[rows], bends[rows] + 1,
-                     LAID_SEGMENTS)
-    # Long hair lies down: its base elevation (the lift less the droop) settles towards the skin
-    # from root to tip, the more the longer the hair is than a straight one may be there — a hair
-    # just past that length keeps its look, a hair five times as long lies along the body. The
-    # bends keep their angle on top.
-    lowest = lift - np.minimum(table.droop[type_id[rows]], lift)
-    settle = lowest * np.clip(1.0 - free[rows] / length[rows], 0.0, 1.0)
-    np.subtract(grid.elevation, grid.along[:, :-1] * settle[:, None].astype(np.float32), out=grid.elevation)
-    lines = skin.lay(rows, grid.seg_length, grid.elevation, grid.along, 0.5 * diameter[rows])
-    keep = grid.keep
-    points = np.stack([lines[:, :, axis].ravel()[keep] for axis in range(3)], axis=1).astype(np.float32)
-    parts.append((points, grid.counts, _widths(grid.along, diameter[rows], type_id[rows], table, keep)))
-    return _merge(laid, parts)
+    if len(rows):
+        grid = _segments(type_id[rows], hair[rows], salt, table, lift, length[rows], pieces[rows],
+                         LAID_SEGMENTS)
+        # Long hair lies down: its base elevation (the lift less the droop) settles towards the
+        # skin from root to tip, the more the longer the hair is than a straight one may be there
+        # — a hair just past that length keeps its look, a hair five times as long lies along the
+        # body. The bends keep their angle on top.
+        settle = lowest[rows] * np.clip(1.0 - skin.free(rows) / length[rows], 0.0, 1.0)
+        np.subtract(grid.elevation, grid.along[:, :-1] * settle[:, None].astype(np.float32),
+                    out=grid.elevation)
+        lines = skin.lay(rows, grid.seg_length, grid.elevation, grid.along, 0.5 * diameter[rows])
+        part = out.part(rows)
+        for axis in range(3):
+            part.put_points(axis, lines[:, :, axis], grid.keep)
+        part.put_widths(_widths(grid.along, diameter[rows], type_id[rows], table), grid.keep)
+    return out.points, counts, out.widths
+
+
+def hair_point_counts(pieces: np.ndarray, laid: np.ndarray) -> np.ndarray:
+    """(h,) int32 points of hairs with ``pieces`` pieces: streamlines (``laid``) have at least
+    :data:`LAID_SEGMENTS` segments, the others :data:`MIN_SEGMENTS`."""
+    least = np.where(laid, LAID_SEGMENTS, MIN_SEGMENTS)
+    return (pieces * segments_per_piece(pieces, least) + 1).astype(np.int32)
+
+
+class Curves:
+    """The float32 ``points`` (P, 3) and ``widths`` (P,) of hairs with ``counts`` (h,) points,
+    filled group by group (:meth:`part`)."""
+
+    def __init__(self, counts: np.ndarray):
+        self.start = np.cumsum(counts, dtype=np.int64) - counts
+        self.points = np.empty((int(counts.sum()), 3), dtype=np.float32)
+        self.widths = np.empty(len(self.points), dtype=np.float32)
+
+    def part(self, rows) -> "_Part":
+        """The output of hairs ``rows`` ((k,) ascending, or ``slice(None)`` for all)."""
+        return _Part(self, None if isinstance(rows, slice) else self.start[rows])
+
+
+class _Part:
+    """Where the kept points of a group's (hair, point) grid go: ``start`` (k,) the first point of
+    each of its hairs in the output, None when the group is every hair (its points are the output's)."""
+
+    def __init__(self, curves: Curves, start: np.ndarray | None):
+        self.curves, self.start, self.at = curves, start, None
+
+    def _at(self, keep: np.ndarray):
+        if self.start is None:
+            return slice(None)
+        if self.at is None:               # the same for every coordinate and the widths
+            width = len(keep) // max(len(self.start), 1)
+            # int32 where the output allows: this index is as long as the group's points.
+            kind = np.int32 if len(self.curves.widths) < 2**31 else np.int64
+            self.at = (self.start[:, None].astype(kind) + np.arange(width, dtype=kind)).ravel()[keep]
+        return self.at
+
+    def put_points(self, axis: int, grid: np.ndarray, keep: np.ndarray) -> None:
+        """Coordinate ``axis`` of the grid's (k, points) kept points."""
+        self.curves.points[self._at(keep), axis] = grid.ravel()[keep]
+
+    def put_widths(self, grid: np.ndarray, keep: np.ndarray) -> None:
+        self.curves.widths[self._at(keep)] = grid.ravel()[keep]
 
 
 #: Least segments of a streamline: no longer than about a tenth of the hair (SPEC §9).
@@ -246,11 +294,11 @@ def _segments(type_id, hair, salt, table, lift, length, pieces, least=MIN_SEGMEN
     return _Grid(seg_length, elevation, along, counts, keep)
 
 
-def _drawn(root, direction, normal, type_id, hair, salt, table, lift, length, diameter, bends, tilt
-           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Points, counts and widths of hairs drawn in their root's frame (``grow_shapes``' returns);
-    ``tilt`` (h,) radians added to the elevations of a hair (None or 0: as drawn)."""
-    grid = _segments(type_id, hair, salt, table, lift, length, bends + 1)
+def _drawn(root, direction, normal, type_id, hair, salt, table, lift, length, diameter, pieces, tilt,
+           part: "_Part") -> None:
+    """Hairs drawn in their root's frame, written into ``part``; ``tilt`` (h,) radians added to the
+    elevations of a hair (None or 0: as drawn)."""
+    grid = _segments(type_id, hair, salt, table, lift, length, pieces)
     elevation = grid.elevation
     if tilt is not None:
         turned = np.flatnonzero(tilt > 0.0)
@@ -265,38 +313,21 @@ def _drawn(root, direction, normal, type_id, hair, salt, table, lift, length, di
 
     # Points one coordinate at a time on the (hair, point) grid, packed once by a flat mask:
     # (h, points, 3) temporaries broadcast over rows of 3 and cost several times more.
-    keep = grid.keep
-    points = np.empty((np.count_nonzero(keep), 3), dtype=np.float32)
-    root32, direction32, normal32 = (a.astype(np.float32) for a in (root, direction, normal))
+    root32, direction32, normal32 = (np.asarray(a, dtype=np.float32) for a in (root, direction, normal))
     for axis in range(3):
         coordinate = ahead * direction32[:, axis, None]
         coordinate += up * normal32[:, axis, None]
         coordinate += root32[:, axis, None]             # + 0 at the root: exactly the root
-        points[:, axis] = coordinate.ravel()[keep]
-    return points, grid.counts, _widths(grid.along, diameter, type_id, table, keep)
+        part.put_points(axis, coordinate, grid.keep)
+    del ahead, up, coordinate, elevation           # before the widths' temporaries
+    part.put_widths(_widths(grid.along, diameter, type_id, table), grid.keep)
 
 
-def _widths(along, diameter, type_id, table, keep) -> np.ndarray:
+def _widths(along, diameter, type_id, table) -> np.ndarray:
     """The fractions travelled become the widths in place: d (1 − (1 − tip_taper) · along²), floored."""
     along *= along
     along *= -(1.0 - table.tip_taper[type_id])[:, None].astype(np.float32)
     along += np.float32(1.0)
     along *= diameter[:, None].astype(np.float32)
-    widths = np.maximum(along, np.minimum(diameter, table.min_width).astype(np.float32)[:, None])
-    return widths.ravel()[keep]
-
-
-def _merge(second: np.ndarray, parts: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Points, counts and widths of two groups of hairs laid back in the hairs' order: ``parts`` holds
-    the group of ``~second`` (if any) and then that of ``second`` (h,) bool."""
-    if len(parts) == 1:
-        return parts[0]
-    counts = np.empty(len(second), dtype=np.int32)
-    (points_a, counts_a, widths_a), (points_b, counts_b, widths_b) = parts
-    counts[~second], counts[second] = counts_a, counts_b
-    in_second = np.repeat(second, counts)
-    points = np.empty((len(in_second), 3), dtype=np.float32)
-    widths = np.empty(len(in_second), dtype=np.float32)
-    points[~in_second], points[in_second] = points_a, points_b
-    widths[~in_second], widths[in_second] = widths_a, widths_b
-    return points, counts, widths
+    return np.maximum(along, np.minimum(diameter, table.min_width).astype(np.float32)[:, None],
+                      out=along)

@@ -51,6 +51,8 @@ class Skin:
     reach : which hairs a straight line draws well (:class:`.reach.ReachTable`).
     down : (3,) unit mesh-local −upAxis; gravity : 0…1 (every hair is a streamline under gravity).
     moves : edges a foot may cross per step (:func:`walk_moves`, the coat's).
+    lean : (m,) radians, the most any root's hair on each triangle may need to turn up
+        (:func:`.reach.face_lean`).
     """
 
     mesh: TriMesh
@@ -64,20 +66,35 @@ class Skin:
     down: np.ndarray
     gravity: float
     moves: int
+    lean: np.ndarray
 
-    def free(self) -> np.ndarray:
-        """(h,) scene units: how long a straight hair may be from each root along its direction
-        (:meth:`.reach.ReachTable.free_length`); 0 under gravity: every hair is a streamline."""
+    def too_long(self, length: np.ndarray) -> np.ndarray:
+        """(h,) bool: the hairs of ``length`` (h,) scene units a straight line does not draw well —
+        every hair under gravity."""
         if self.gravity > 0.0:
-            return np.zeros(len(self.triangle))
-        return self.reach.free_length(self.triangle, self.direction)
+            return np.ones(len(self.triangle), dtype=bool)
+        return self.reach.too_long(self.triangle, self.direction, length)
 
-    def tilt(self, lowest: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
-        """(k,) radians that hairs ``rows`` (all: None) drawn in their root's frame, whose lowest
-        elevation is ``lowest`` (k,) radians, turn up to clear their root's face."""
-        rows = slice(None) if rows is None else rows
-        face = skin_walk(self.mesh).face_normal[self.triangle[rows]]
-        return root_tilt(face, self.direction[rows], self.normal[rows], lowest)
+    def free(self, rows: np.ndarray) -> np.ndarray:
+        """(k,) scene units: how long a straight hair may be from roots ``rows`` along their
+        direction (:meth:`.reach.ReachTable.free_length`); 0 under gravity."""
+        if self.gravity > 0.0:
+            return np.zeros(len(rows))
+        return self.reach.free_length(self.triangle[rows], self.direction[rows])
+
+    def tilt(self, lowest: np.ndarray, rows) -> np.ndarray:
+        """(k,) radians that hairs ``rows`` (an index or a slice) drawn in their root's frame, whose
+        lowest elevation is ``lowest`` (k,) radians, turn up to clear their root's face."""
+        tilt = np.zeros(len(lowest))
+        tri = self.triangle[rows]
+        # Only a root whose face leans away from its corners' normals by about the hair's lowest
+        # angle can need it (:attr:`lean`): the others skip the look-up.
+        maybe = np.flatnonzero(self.lean[tri] + 1e-9 > lowest)
+        if len(maybe):
+            pick = np.arange(len(self.triangle))[rows][maybe]
+            face = skin_walk(self.mesh).face_normal[tri[maybe]]
+            tilt[maybe] = root_tilt(face, self.direction[pick], self.normal[pick], lowest[maybe])
+        return tilt
 
     def lay(self, rows: np.ndarray, seg_length: np.ndarray, elevation: np.ndarray,
             along: np.ndarray, clearance: np.ndarray) -> np.ndarray:
