@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdSkel, Vt
 
-from usd_hairfield.schema import authoring
+from usd_hairfield import authoring
 from usd_scenes import new_stage
 
 LENGTH, RADIUS = 10.0, 0.6

@@ -16,7 +16,7 @@ from usd_hairfield.cli import main
 from usd_hairfield.errors import InputError, OutputError
 from usd_hairfield.mesh.frames import follow_skin, skin_frames
 from usd_hairfield.mesh.read import read_mesh_input
-from usd_hairfield.schema import authoring
+from usd_hairfield import authoring
 from usd_scenes import define_mesh, new_stage, read_curves
 from skel_rig import arm_rig, baked_stage, root_triangles
 
