@@ -12,6 +12,7 @@ import pytest
 pytest.importorskip("distributed")
 
 import usd_hairfield  # noqa: E402
+from usd_hairfield.io import hair_prim  # noqa: E402
 from usd_hairfield.pipeline import distributed as runners  # noqa: E402
 from usd_hairfield.cli import main  # noqa: E402
 from test_motion_clips import wobbling_ball  # noqa: E402
@@ -77,3 +78,23 @@ def test_an_unreachable_scheduler_is_one_error_line_and_nothing_is_written(tmp_p
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "cannot reach the Dask scheduler at tcp://127.0.0.1:" in err[0], err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ball.usda"]
+
+
+def test_a_large_coats_chunks_grow_as_tasks_and_give_the_same_bytes(tmp_path, scheduler, monkeypatch):
+    """Just above a (patched) chunk size, the coat is curves_0000 … curves_0002, grown on the worker."""
+    from distributed import Client, get_task_stream
+    from pxr import Usd
+
+    monkeypatch.setattr(hair_prim, "CHUNK_HAIRS", 600)
+    local, remote = tmp_path / "local", tmp_path / "remote"
+    for folder in (local, remote):
+        folder.mkdir()
+        wobbling_ball(folder / "ball.usda", 2)
+    usd_hairfield.process(local / "ball.usda")
+    with Client(scheduler, timeout=60) as client, get_task_stream(client) as tasks:
+        usd_hairfield.process(remote / "ball.usda", scheduler=scheduler)
+    assert digests(remote) == digests(local)
+    stage = Usd.Stage.Open(str(local / "ball.hair.usdc"))
+    assert sorted(c.GetName() for c in stage.GetPrimAtPath("/Ball_hair").GetChildren()) == ["curves_0000", "curves_0001", "curves_0002",
+                                                                "field"]
+    assert len([t for t in tasks.data if t["key"].startswith("_grow_shared")]) == 3

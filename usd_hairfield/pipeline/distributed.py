@@ -1,12 +1,18 @@
 """Run the pipeline's tasks here or on a running Dask distributed scheduler (SPEC §10).
 
 A runner has two operations: ``share(value)`` sends read-only data once (the hair at rest, a mesh
-job), ``map(function, *iterables)`` runs ``function`` on every item and returns the results in order,
-so the output never depends on where the tasks ran. :class:`LocalRunner` runs them in this process;
-:class:`DaskRunner` submits them to a scheduler (``pip install "usd_hairfield[distributed]"``).
+and its coat's plan), ``map(function, *iterables)`` runs ``function`` on every item and returns the
+results in order; :class:`DaskRunner`'s ``imap`` does the same lazily, handing over one result at a
+time (a coat's chunks, too large to hold together; locally they grow in forks or threads,
+``parallel.grow_chunks``). Results come back in order, so the output never depends on where the
+tasks ran. :class:`LocalRunner` runs them in this process; :class:`DaskRunner` submits them
+to a scheduler (``pip install "usd_hairfield[distributed]"``).
 """
 
 from __future__ import annotations
+
+from collections import deque
+from itertools import islice
 
 from ..errors import SchedulerError
 
@@ -14,6 +20,9 @@ from ..errors import SchedulerError
 CONNECT_TIMEOUT = 10
 #: Frames a Dask run keeps in flight (their skins are read here, their hair is posed on the workers).
 DASK_FRAMES_IN_FLIGHT = 16
+#: Tasks :meth:`DaskRunner.imap` keeps submitted ahead of the one being read: the workers hold
+#: their results until the client asks for them, so this bounds the workers' memory too.
+DASK_TASKS_AHEAD = 4
 
 
 class LocalRunner:
@@ -58,8 +67,23 @@ class DaskRunner:
     def share(self, value):
         return self.client.scatter(value, broadcast=True, hash=False)
 
+    @property
+    def slots(self) -> int:
+        """Tasks the cluster runs at once (its workers' threads)."""
+        return max(1, sum(self.client.nthreads().values()))
+
     def map(self, function, *iterables) -> list:
         return self.client.gather(self.client.map(function, *iterables, pure=False))
+
+    def imap(self, function, *iterables):
+        """Yield ``function(*item)`` in order; only the result being yielded is in this process."""
+        items = zip(*iterables)
+        pending = deque(self.client.submit(function, *args, pure=False)
+                        for args in islice(items, DASK_TASKS_AHEAD + 1))
+        while pending:
+            result = pending.popleft().result()  # its future goes: the worker may drop the result
+            pending.extend(self.client.submit(function, *args, pure=False) for args in islice(items, 1))
+            yield result
 
     def close(self) -> None:
         self.client.close()

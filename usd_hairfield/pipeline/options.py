@@ -27,8 +27,9 @@ class ProcessOptions:
     frames : ``"A:B"`` or ``(A, B)``: write only the value clips of frames A…B (inclusive) of moving
         hair; the hair and groomed layers are the same whichever frames are computed (SPEC §10).
     bake_skinning : write the hair of UsdSkel-rigged meshes as value clips, without a skel binding.
-    scheduler : address of a running Dask distributed scheduler: the meshes' fields and plans and the
-        frames' hair run there as tasks (same bytes as a local run); None runs here.
+    scheduler : address of a running Dask distributed scheduler: the meshes' fields and plans, the
+        coats' chunks and the frames' hair run there as tasks (same bytes as a local run); None
+        runs here.
     """
 
     bake_maps: bool = False

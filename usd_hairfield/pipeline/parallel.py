@@ -43,27 +43,41 @@ def parallel_map(function, items: list, jobs: int) -> list:
         return pool.map(function, items, chunksize=1)
 
 
-def grow_chunks(mesh, tangent_field, plan, ranges: list[tuple[int, int]], jobs: int):
-    """Yield the coat chunk of every ``(start, stop)`` range, in order.
+def grow_chunks(mesh, tangent_field, plan, ranges: list[tuple[int, int]], jobs: int, runner=None):
+    """Yield the coat chunk of every ``(start, stop)`` range, in order, one at a time.
 
-    With ``jobs`` > 1 the chunks grow in forked worker processes (a single large range is cut into
-    ``jobs`` pieces grown side by side and joined). In one process each chunk grows in
+    With a ``runner`` (:class:`.distributed.DaskRunner`) every chunk grows as a task on its
+    workers, which get the mesh, field and plan once. Else, with ``jobs`` > 1, the chunks grow in
+    forked worker processes. Either way a single large range is cut into as many pieces as there
+    are workers, grown side by side and joined. In one process each chunk grows in
     :data:`GROW_THREADS` threaded pieces: numpy releases the GIL on the large array operations of
     the shapes, so the cores share the work without copying anything.
     """
     hairs = sum(stop - start for start, stop in ranges)
-    if jobs <= 1 or hairs < MIN_PARALLEL_HAIRS:
+    if runner is not None:
+        shared = runner.share((mesh, tangent_field, plan))
+        workers = runner.slots
+
+        def imap(pieces: list):
+            return runner.imap(_grow_shared, [shared] * len(pieces), pieces)
+    elif jobs > 1 and hairs >= MIN_PARALLEL_HAIRS:
+        workers = jobs
+
+        def imap(pieces: list):
+            return forked_imap(lambda piece: grow_chunk(mesh, tangent_field, plan, *piece), pieces, jobs)
+    else:
         for start, stop in ranges:
             yield _grow_threaded(mesh, tangent_field, plan, start, stop)
         return
-
-    def grow(piece: tuple[int, int]):
-        return grow_chunk(mesh, tangent_field, plan, *piece)
-
-    if len(ranges) == 1:
-        yield join_coats(list(forked_imap(grow, cut_range(*ranges[0], jobs), jobs)))
+    if len(ranges) == 1 and workers > 1 and hairs >= MIN_PARALLEL_HAIRS:
+        yield join_coats(list(imap(cut_range(*ranges[0], workers))))
     else:
-        yield from forked_imap(grow, ranges, jobs)
+        yield from imap(ranges)
+
+
+def _grow_shared(shared: tuple, piece: tuple[int, int]):
+    """A task of :func:`grow_chunks` on a runner: ``shared`` is ``(mesh, field, plan)``."""
+    return grow_chunk(*shared, *piece)
 
 
 def forked_imap(function, items: list, workers: int):

@@ -62,7 +62,8 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
             for job, mesh in zip(mesh_jobs, solved):
                 for message in mesh.warnings:
                     log.warning(message)
-                authored = author_hair(stage, _mesh_hair(job, mesh, opts, jobs, hair_path, bar), motion)
+                mesh_hair = _mesh_hair(job, mesh, opts, jobs, hair_path, bar, tasks if opts.scheduler else None)
+                authored = author_hair(stage, mesh_hair, motion)
                 new_files.extend(authored.new_files)
                 for message in authored.warnings:
                     log.warning(message)
@@ -83,11 +84,12 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
 
 
 def _mesh_hair(job: MeshJob, mesh: SolvedMesh, opts: ProcessOptions, jobs: int, hair_path: Path,
-               bar: Progress) -> MeshHair:
-    """What ``io`` authors for one mesh: its coat grown lazily, chunk by chunk, as it is written."""
+               bar: Progress, runner) -> MeshHair:
+    """What ``io`` authors for one mesh: its coat grown lazily, chunk by chunk, as it is written
+    (on ``runner``'s workers when there is one)."""
     ranges = chunk_ranges(mesh.plan.n_hairs)
     coats = grow_chunks(job.source.mesh, mesh.tangent_field, mesh.plan, [(a, b) for _, a, b in ranges],
-                        jobs)
+                        jobs, runner)
     bake = opts.bake_maps or job.source.params.bake_direction_map
     direction_map = DirectionMapRequest(hair_path.parent, opts.map_format, opts.make_tx) if bake else None
     return MeshHair(job.source, job.constraints, mesh.tangent_field, _advancing(coats, ranges, bar),
