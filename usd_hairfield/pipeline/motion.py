@@ -28,7 +28,7 @@ from ..io import clips
 from ..io import curves as curve_io
 from ..io.layers import check_writable
 from ..io.skel_hair import bind_curves
-from ..mesh.frames import follow_skin, from_skin_local, skin_frames, to_skin_local
+from ..mesh.frames import SkinBoundCurves, follow_skin, skin_frames
 from ..mesh.geometry import vertex_normals
 from ..mesh.read import read_points
 from ..mesh.skel import joint_time_samples, read_skin_binding, skinned_points, skinning_query
@@ -181,12 +181,10 @@ class Motion:
 
 
 def _rest_pose(mesh: _ClippedMesh):
-    """What posing needs of a mesh's hair at rest (plain arrays, picklable)."""
+    """What posing needs of a mesh's hair at rest (plain arrays, picklable), computed once."""
     rest_normals = vertex_normals(mesh.rest_mesh)
-    curves = []
-    for path, points, counts, widths, triangle, barycentric in mesh.curves:
-        at_rest = skin_frames(mesh.rest_mesh, triangle, barycentric, rest_normals)
-        curves.append((path, to_skin_local(points, counts, at_rest), counts, widths, triangle, barycentric))
+    curves = [(path, SkinBoundCurves.at_rest(mesh.rest_mesh, points, counts, triangle, barycentric, rest_normals),
+               widths) for path, points, counts, widths, triangle, barycentric in mesh.curves]
     return mesh.rest_mesh, curves
 
 
@@ -197,10 +195,9 @@ def pose_mesh(rest, points: np.ndarray) -> list:
     follows the skin exactly and its hair turns with the skin's frame there (``mesh.frames.follow_skin``).
     """
     rest_mesh, curves = rest
-    posed = rest_mesh.with_points(points)
-    normals = vertex_normals(posed)
+    normals = vertex_normals(rest_mesh.with_points(points))
     out = []
-    for path, local, counts, widths, triangle, barycentric in curves:
-        moved = from_skin_local(local, counts, skin_frames(posed, triangle, barycentric, normals))
+    for path, bound, widths in curves:
+        moved = bound.pose(points, normals)
         out.append((path, moved, np.asarray(curve_io.curves_extent(moved, widths), dtype=np.float32)))
     return out
