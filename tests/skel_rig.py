@@ -45,8 +45,13 @@ def elbow_weights(x: np.ndarray, blend: float = 1.0) -> np.ndarray:
 
 
 def arm_rig(path: Path, *, count: int = 2000, frames: int = 4, influences: str = "vertex",
-            blend_shape: bool = False, joints_on_mesh: bool = False) -> Path:
-    """Write the arm rig to ``path`` (see the module docstring); frames are 1 … ``frames``."""
+            blend_shape: bool = False, inbetween: bool = False, joints_on_mesh: bool = False) -> Path:
+    """Write the arm rig to ``path`` (see the module docstring); frames are 1 … ``frames``.
+
+    ``blend_shape``: the forearm swells with the shape weight going 0 → 1; ``inbetween``: at weight
+    0.5 it has already swollen 0.4 outwards and shifted 0.2 towards the hand (an in-between shape), so
+    the swelling is not linear in the weight.
+    """
     stage = new_stage(path)
     stage.SetStartTimeCode(1)
     stage.SetEndTimeCode(frames)
@@ -109,6 +114,10 @@ def arm_rig(path: Path, *, count: int = 2000, frames: int = 4, influences: str =
         radial = points[forearm] * [0.0, 1.0, 1.0] / RADIUS
         shape.CreateOffsetsAttr(Vt.Vec3fArray.FromNumpy((0.3 * radial).astype(np.float32)))
         shape.CreatePointIndicesAttr(Vt.IntArray.FromNumpy(forearm.astype(np.int32)))
+        if inbetween:
+            half = shape.CreateInbetween("half")
+            half.SetWeight(0.5)
+            half.SetOffsets(Vt.Vec3fArray.FromNumpy((0.4 * radial + [0.2, 0.0, 0.0]).astype(np.float32)))
         binding.CreateBlendShapesAttr(["bulge"])
         binding.CreateBlendShapeTargetsRel().SetTargets([shape.GetPath()])
     authoring.apply_hair_field(mesh.GetPrim(), count=count, seed=3, lift_angle=20.0)

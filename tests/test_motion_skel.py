@@ -127,6 +127,30 @@ def test_blend_shapes_move_the_hair_with_the_skin(tmp_path):
     assert np.abs(swollen).max() > 1.0  # the arm both bent and swelled
 
 
+def test_blend_shape_inbetweens_move_the_hair_as_usd_moves_the_skin(tmp_path):
+    result = usd_hairfield.process(arm_rig(tmp_path / "arm.usda", count=800, frames=5, blend_shape=True,
+                                           inbetween=True))
+    stage = Usd.Stage.Open(str(result.groomed_layer))
+    binding = UsdSkel.BindingAPI(stage.GetPrimAtPath("/Arm/Geo/Skin_hair/curves"))
+    shape = UsdSkel.BlendShape(stage.GetPrimAtPath(binding.GetBlendShapeTargetsRel().GetTargets()[0]))
+    (half,) = shape.GetInbetweens()
+    assert half.GetAttr().GetBaseName() == "half" and half.GetWeight() == 0.5
+    assert len(half.GetOffsets()) == len(shape.GetPointIndicesAttr().Get())
+    # frames 2 and 4 (weights 1/4, 3/4) fall between the in-between and its neighbours
+    baked = _roots_follow_the_baked_skin(result, 5, 1e-4)
+    skin = UsdGeom.Mesh(baked.GetPrimAtPath("/Arm/Geo/Skin"))
+    shifted = np.asarray(skin.GetPointsAttr().Get(3)) - np.asarray(skin.GetPointsAttr().Get(1))
+    assert np.abs(shifted).max() > 1.0  # the arm bent and swelled through the in-between
+    problems = usd_hairfield.validate(result.groomed_layer)
+    assert not [p for p in problems if p.is_error or "Skel" in p.validator], problems
+
+
+def test_baked_skinning_follows_blend_shape_inbetweens(tmp_path):
+    result = usd_hairfield.process(arm_rig(tmp_path / "arm.usda", count=800, frames=5, blend_shape=True,
+                                           inbetween=True), bake_skinning=True)
+    _roots_follow_the_baked_skin(result, 5, 1e-4)
+
+
 def test_constant_influences_and_the_meshs_own_joint_order(tmp_path):
     result = usd_hairfield.process(arm_rig(tmp_path / "arm.usda", count=500, influences="constant",
                                            joints_on_mesh=True))

@@ -4,8 +4,8 @@ Every point of a hair carries its root's influences: the joint influences of the
 three corners, blended by the root's barycentric weights, the strongest ``elementSize`` kept (the
 mesh's own element size) and renormalised. The hair gets the mesh's ``geomBindTransform`` (its points
 are in the mesh's local space, like the mesh's), its ``skel:joints`` and, for blend shapes,
-``BlendShape`` prims under the curves whose offsets move every point of a hair by its root's
-blended offset. Nothing per frame is written.
+``BlendShape`` prims under the curves whose offsets (and in-betweens' offsets) move every point of
+a hair by its root's blended offset. Nothing per frame is written.
 """
 
 from __future__ import annotations
@@ -69,19 +69,30 @@ def bind_curves(curves: UsdGeom.BasisCurves, coat, mesh: TriMesh, binding: SkinB
 
 
 def _blend_shapes(curves, corners, barycentric, counts, binding: SkinBinding, skel) -> None:
-    """One BlendShape under the curves per mesh shape: every point moves by its root's offset."""
+    """One BlendShape under the curves per mesh shape, with the mesh shape's in-betweens: every
+    point of a hair moves by its root's blended offset of each."""
     stage = curves.GetPrim().GetStage()
-    root_offsets = np.einsum("hc,shcd->shd", np.asarray(barycentric, dtype=np.float32),
-                             binding.blend_offsets[:, corners])
+    starts = np.cumsum(counts) - counts
     targets = []
-    for name, offsets in zip(binding.blend_shapes, root_offsets):
-        moved = np.flatnonzero(np.any(offsets != 0, axis=1))  # sparse: only hairs the shape moves
+    for name, offsets, inbetweens in zip(binding.blend_shapes, binding.blend_offsets, binding.inbetweens):
+        roots = [_root_offsets(barycentric, corners, offsets)]
+        roots += [_root_offsets(barycentric, corners, between) for _, _, between in inbetweens]
+        moved = np.flatnonzero(np.any(np.stack(roots) != 0, axis=(0, 2)))  # sparse: only hairs it moves
         hair, offset = ragged_arange(counts[moved])
-        starts = np.cumsum(counts) - counts
         shape = UsdSkel.BlendShape.Define(stage, curves.GetPath().AppendChild(Tf.MakeValidIdentifier(name)))
-        shape.CreateOffsetsAttr(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(offsets[moved][hair])))
+        shape.CreateOffsetsAttr(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(roots[0][moved][hair])))
         shape.CreatePointIndicesAttr(Vt.IntArray.FromNumpy((starts[moved][hair] + offset).astype(np.int32)))
+        for (between_name, weight, _), root in zip(inbetweens, roots[1:]):
+            between = shape.CreateInbetween(between_name)
+            if weight is not None:
+                between.SetWeight(weight)
+            between.SetOffsets(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(root[moved][hair])))
         targets.append(shape.GetPath())
     skel.CreateBlendShapesAttr(Vt.TokenArray(list(binding.blend_shapes)))
     skel.CreateBlendShapeTargetsRel().SetTargets(targets)
 
+
+def _root_offsets(barycentric: np.ndarray, corners: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """(h, 3) float32 offset of every root: its triangle's corner ``offsets`` (n, 3) blended."""
+    w = np.asarray(barycentric, dtype=np.float32)
+    return w[:, 0:1] * offsets[corners[:, 0]] + w[:, 1:2] * offsets[corners[:, 1]] + w[:, 2:3] * offsets[corners[:, 2]]

@@ -33,6 +33,9 @@ class SkinBinding:
     geom_bind : (4, 4) float64 ``primvars:skel:geomBindTransform`` (row vectors, USD's convention).
     blend_shapes : the mesh's ``skel:blendShapes`` names.
     blend_offsets : (s, n, 3) float32 offsets of every blend shape on every mesh point (scene units).
+    inbetweens : per blend shape, its in-between shapes ``(name, weight, (n, 3) float32 offsets)``
+        (UsdSkel's ``inbetweens:NAME``: the offsets at that shape weight, interpolated piecewise;
+        weight None where it is not authored).
     warnings : what was repaired (weights renormalised).
     """
 
@@ -43,6 +46,7 @@ class SkinBinding:
     geom_bind: np.ndarray
     blend_shapes: tuple[str, ...] = ()
     blend_offsets: np.ndarray | None = None
+    inbetweens: tuple = ()
     warnings: tuple[str, ...] = ()
 
     @property
@@ -111,9 +115,10 @@ def read_skin_binding(prim: Usd.Prim) -> SkinBinding | None:
     _check_joints(indices, joints, skeleton_joints, str(skel_query.GetSkeleton().GetPath()), where)
     weights, warnings = _normalised(weights, where)
     indices, weights = (np.repeat(a, n_points, axis=0) if expected == 1 else a for a in (indices, weights))
-    names, offsets = _blend_shapes(prim, query, n_points, where)
+    names, offsets, inbetweens = _blend_shapes(prim, query, n_points, where)
     return SkinBinding(str(skel_query.GetSkeleton().GetPath()), joints, indices, weights.astype(np.float32),
-                       np.array(query.GetGeomBindTransform(), dtype=np.float64), names, offsets, warnings)
+                       np.array(query.GetGeomBindTransform(), dtype=np.float64), names, offsets, inbetweens,
+                       warnings)
 
 
 def _check_joints(indices: np.ndarray, joints, skeleton_joints: list[str], skeleton: str, where: str) -> None:
@@ -146,50 +151,75 @@ def _normalised(weights: np.ndarray, where: str) -> tuple[np.ndarray, tuple[str,
 def _blend_shapes(prim: Usd.Prim, query, n_points: int, where: str):
     names = tuple(str(n) for n in (query.GetBlendShapeOrder() or []))
     if not names:
-        return (), None
+        return (), None, ()
     targets = query.GetBlendShapeTargetsRel().GetTargets() if query.GetBlendShapeTargetsRel() else []
     if len(targets) != len(names):
         raise ConstraintError(f"skel:blendShapes names {len(names)} shapes but skel:blendShapeTargets "
                               f"has {len(targets)} targets", prim=where)
     offsets = np.zeros((len(names), n_points, 3), dtype=np.float32)
+    inbetweens = []
     for slot, target in enumerate(targets):
         shape = UsdSkel.BlendShape(prim.GetStage().GetPrimAtPath(target))
         if not shape:
             raise ConstraintError(f"skel:blendShapeTargets {target} is not a BlendShape", prim=where)
-        values = np.asarray(shape.GetOffsetsAttr().Get() or [], dtype=np.float32).reshape(-1, 3)
         point_indices = shape.GetPointIndicesAttr().Get()
         points = np.arange(n_points) if point_indices is None else np.asarray(point_indices, dtype=np.int64)
-        if len(points) != len(values) or (points.size and (points.min() < 0 or points.max() >= n_points)):
-            raise ConstraintError(f"the blend shape {target} has {len(values)} offsets for "
-                                  f"{len(points)} point indices on a mesh of {n_points} points", prim=where)
-        offsets[slot, points] = values
-    return names, offsets
+        if points.size and (points.min() < 0 or points.max() >= n_points):
+            raise ConstraintError(f"the blend shape {target} has point indices outside the mesh's "
+                                  f"{n_points} points", prim=where)
+        offsets[slot] = _dense_offsets(shape.GetOffsetsAttr().Get(), points, n_points, f"{target}", where)
+        inbetweens.append(tuple(
+            (between.GetAttr().GetBaseName(), float(between.GetWeight()) if between.HasAuthoredWeight() else None,
+             _dense_offsets(between.GetOffsets(), points, n_points, f"{target} {between.GetAttr().GetName()}",
+                            where))
+            for between in sorted(shape.GetAuthoredInbetweens(), key=lambda b: b.GetAttr().GetName())))
+    return names, offsets, tuple(inbetweens)
 
 
-def skinned_points(prim: Usd.Prim, found, binding: SkinBinding, time: float) -> np.ndarray:
+def _dense_offsets(values, points: np.ndarray, n_points: int, what: str, where: str) -> np.ndarray:
+    """(n, 3) float32 offsets of every mesh point from a shape's sparse ``values`` at ``points``."""
+    values = np.asarray(values if values is not None else [], dtype=np.float32).reshape(-1, 3)
+    if len(values) != len(points):
+        raise ConstraintError(f"the blend shape {what} has {len(values)} offsets for {len(points)} point "
+                              f"indices on a mesh of {n_points} points", prim=where)
+    dense = np.zeros((n_points, 3), dtype=np.float32)
+    dense[points] = values
+    return dense
+
+
+def skinned_points(prim: Usd.Prim, found, time: float) -> np.ndarray:
     """(n, 3) float64 points of a skinned mesh at ``time`` in the mesh's local space, as UsdSkel poses it.
 
     Blend shapes apply first, then linear blend skinning (what ``UsdSkel.BakeSkinning`` computes);
-    ``found`` is :func:`skinning_query`'s answer, ``binding`` :func:`read_skin_binding`'s.
+    ``found`` is :func:`skinning_query`'s answer.
     """
     _, query, skel_query = found
     code = Usd.TimeCode(time)
-    points = UsdGeom.Mesh(prim).GetPointsAttr().Get()
+    points = Vt.Vec3fArray(UsdGeom.Mesh(prim).GetPointsAttr().Get())  # deformed in place
     if query.HasBlendShapes() and skel_query.GetAnimQuery():
-        weights = skel_query.GetAnimQuery().ComputeBlendShapeWeights(code)
-        mapper = query.GetBlendShapeMapper()
-        weights = np.asarray(mapper.Remap(weights) if mapper else weights, dtype=np.float64)
-        moved = np.asarray(points, dtype=np.float64) + np.einsum("s,snd->nd", weights,
-                                                                 binding.blend_offsets)
-        points = Vt.Vec3fArray.FromNumpy(moved.astype(np.float32))
-    points = Vt.Vec3fArray(points)  # skinned in place
+        _apply_blend_shapes(prim, query, skel_query.GetAnimQuery().ComputeBlendShapeWeights(code), points)
     if not query.ComputeSkinnedPoints(skel_query.ComputeSkinningTransforms(code), points, code):
         raise InputError(f"UsdSkel could not skin the mesh at time {time:g}", prim=str(prim.GetPath()))
     skel_to_world = UsdGeom.Xformable(skel_query.GetPrim()).ComputeLocalToWorldTransform(code)
     world_to_mesh = UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(code).GetInverse()
     to_local = np.array(skel_to_world * world_to_mesh, dtype=np.float64)
     skinned = np.asarray(points, dtype=np.float64)
-    return skinned @ to_local[:3, :3] + to_local[3, :3]
+    # term by term rather than a matrix product: BLAS cuts the product by its thread count
+    return (skinned[:, 0:1] * to_local[0, :3] + skinned[:, 1:2] * to_local[1, :3]
+            + skinned[:, 2:3] * to_local[2, :3] + to_local[3, :3])
+
+
+def _apply_blend_shapes(prim: Usd.Prim, query, weights, points: Vt.Vec3fArray) -> None:
+    """Move ``points`` by the mesh's blend shapes at the animation's ``weights``, in-betweens
+    included, with UsdSkel's own arithmetic (``UsdSkel.BlendShapeQuery``)."""
+    mapper = query.GetBlendShapeMapper()
+    shapes = UsdSkel.BlendShapeQuery(UsdSkel.BindingAPI(prim))
+    sub_weights, shape_indices, sub_indices = shapes.ComputeSubShapeWeights(
+        mapper.Remap(weights) if mapper else weights)
+    if not shapes.ComputeDeformedPoints(sub_weights, shape_indices, sub_indices,
+                                        shapes.ComputeBlendShapePointIndices(),
+                                        shapes.ComputeSubShapePointOffsets(), points):
+        raise InputError("UsdSkel could not apply the blend shapes", prim=str(prim.GetPath()))
 
 
 def joint_time_samples(found) -> tuple[float, ...]:

@@ -58,7 +58,7 @@ class _ClippedMesh:
     prim_path: str
     rest_mesh: object
     times: tuple[float, ...]
-    skin: object = None  # (skinning query, binding) when the rig is baked
+    skin: object = None  # mesh.skel.skinning_query's answer when the rig is baked
     curves: list = field(default_factory=list)  # (path, points, counts, widths, triangle, barycentric)
 
 
@@ -100,8 +100,7 @@ class Motion:
             elif binding is not None:
                 found = skinning_query(prim)
                 times = joint_time_samples(found) or self._stage_frames()
-                self._clipped[job.prim_path] = _ClippedMesh(job.prim_path, job.source.mesh, times,
-                                                            (found, binding))
+                self._clipped[job.prim_path] = _ClippedMesh(job.prim_path, job.source.mesh, times, found)
             elif job.source.point_times:
                 self._clipped[job.prim_path] = _ClippedMesh(job.prim_path, job.source.mesh,
                                                             tuple(job.source.point_times))
@@ -176,7 +175,7 @@ class Motion:
     def _posed_points(self, mesh: _ClippedMesh, frame: float) -> np.ndarray:
         prim = self.stage.GetPrimAtPath(mesh.prim_path)
         if mesh.skin is not None:
-            return skinned_points(prim, mesh.skin[0], mesh.skin[1], frame)
+            return skinned_points(prim, mesh.skin, frame)
         return read_points(prim, Usd.TimeCode(frame))
 
 
