@@ -168,3 +168,41 @@ def test_bake_skinning_writes_rigged_hair_as_clips_without_a_skel_binding(tmp_pa
         points = np.asarray(hair.GetPointsAttr().Get(frame))
         assert np.abs(points[data["starts"]] - roots).max() < 1e-4, frame
     assert np.asarray(skin.GetPointsAttr().Get(3))[:, 1].max() > 4.0  # the elbow did bend
+
+
+def test_a_shot_folder_can_be_moved_every_layer_holds_relative_paths_and_nothing_run_specific(tmp_path):
+    import socket
+
+    before = tmp_path / "before"
+    before.mkdir()
+    result = usd_hairfield.process(wobbling_ball(before / "ball.usda", 3, count=400))
+    expected = read_curves(result.groomed_layer, "/Ball_hair/curves", Usd.TimeCode(3))["points"]
+    after = tmp_path / "elsewhere" / "after"
+    after.parent.mkdir()
+    before.rename(after)
+    written = [p for p in sorted(after.rglob("*")) if p.is_file() and p.name != "ball.usda"]
+    for layer in written:
+        text = Sdf.Layer.FindOrOpen(str(layer)).ExportToString()
+        assert str(tmp_path) not in text and socket.gethostname() not in text, layer.name
+    moved = read_curves(after / "ball.groomed.usda", "/Ball_hair/curves", Usd.TimeCode(3))["points"]
+    assert np.array_equal(moved, expected)
+
+
+def test_subframe_samples_become_explicit_clips_and_usd_interpolates_between_frames(tmp_path):
+    source = wobbling_ball(tmp_path / "ball.usda", 3, count=400)
+    stage = Usd.Stage.Open(str(source))
+    skin = UsdGeom.Mesh(stage.GetPrimAtPath("/Ball")).GetPointsAttr()
+    skin.Set((np.asarray(skin.Get(1)) * 1.2).astype(np.float32), 1.5)  # a subframe pose, far from its neighbours
+    stage.GetRootLayer().Save()
+    result = usd_hairfield.process(source)
+    clips = sorted(p.name for p in (tmp_path / "ball.hair.clips").glob("*.usdc"))
+    assert clips == ["ball.hair.0001.usdc", "ball.hair.0002.usdc", "ball.hair.0003.usdc", "ball.hair.1.500.usdc"]
+    groomed = Usd.Stage.Open(str(result.groomed_layer))
+    data = read_curves(result.groomed_layer, "/Ball_hair/curves", Usd.TimeCode(1.5))
+    pose = np.asarray(UsdGeom.Mesh(groomed.GetPrimAtPath("/Ball")).GetPointsAttr().Get(1.5), dtype=np.float64)
+    roots = np.einsum("hc,hcd->hd", data["hairfield:rootBarycentric"], pose[data["hairfield:rootTriangle"]])
+    assert np.abs(data["points"][data["starts"]] - roots).max() < 1e-5
+    # between two frames the hair moves as the skin does: linearly, as USD interpolates both
+    hair = UsdGeom.BasisCurves(groomed.GetPrimAtPath("/Ball_hair/curves")).GetPointsAttr()
+    between = np.asarray(hair.Get(2.5), dtype=np.float64)
+    assert np.allclose(between, 0.5 * (np.asarray(hair.Get(2), dtype=np.float64) + hair.Get(3)), atol=1e-6)

@@ -161,6 +161,19 @@ def test_constant_influences_and_the_meshs_own_joint_order(tmp_path):
     _roots_follow_the_baked_skin(result, 4, 1e-4)
 
 
+def test_a_skeleton_bound_on_an_ancestor_is_inherited_by_the_mesh_and_its_hair(tmp_path):
+    source = arm_rig(tmp_path / "arm.usda", count=500)
+    stage = Usd.Stage.Open(str(source))
+    UsdSkel.BindingAPI(stage.GetPrimAtPath("/Arm/Geo/Skin")).GetSkeletonRel().ClearTargets(True)
+    UsdSkel.BindingAPI.Apply(stage.GetPrimAtPath("/Arm/Geo")).CreateSkeletonRel().SetTargets(["/Arm/Skel"])
+    stage.GetRootLayer().Save()
+    result = usd_hairfield.process(source)
+    groomed = Usd.Stage.Open(str(result.groomed_layer))
+    curves = UsdSkel.BindingAPI(groomed.GetPrimAtPath("/Arm/Geo/Skin_hair/curves"))
+    assert curves.GetSkeletonRel().GetTargets() == ["/Arm/Skel"]
+    _roots_follow_the_baked_skin(result, 4, 1e-4)
+
+
 def _edit_rig(path, edit):
     stage = Usd.Stage.Open(str(path))
     edit(UsdSkel.BindingAPI(stage.GetPrimAtPath("/Arm/Geo/Skin")))

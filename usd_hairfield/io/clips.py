@@ -7,7 +7,8 @@ attributes. It holds no ``points`` or ``extent`` opinion of its own there (it wo
 so its size does not grow with the frame count and its bytes do not depend on which frames were
 computed. Every path is relative to the layer it is written in; nothing run-specific is written.
 
-Clip values hold between frames (a clip per frame has one time sample).
+A clip holds one time sample, its frame's; between frames USD interpolates the clips' samples
+linearly, as it does the mesh's own points.
 """
 
 from __future__ import annotations
