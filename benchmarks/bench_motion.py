@@ -1,6 +1,7 @@
 """Characters in motion at the mouse's scale (SPEC §10): not a timed test, a measurement.
 
-Run from the repository root: ``python benchmarks/bench_motion.py [FRAMES]`` (default 240). In a
+Run from the repository root: ``python benchmarks/bench_motion.py [FRAMES] [--only CASE …]``
+(default 240 frames, every case; ``--only cache`` with a few frames measures posing alone). In a
 temporary folder it builds, from ``examples/paper/kappa3_mouse.usda`` (224,339 hairs):
 
 * the static mouse;
@@ -15,6 +16,7 @@ ranges side by side (``--frames``), and the hair layer's size against the frame 
 
 from __future__ import annotations
 
+import argparse
 import json
 import subprocess
 import sys
@@ -30,6 +32,7 @@ sys.path.insert(0, str(ROOT))
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdSkel, Vt  # noqa: E402
 
 MOUSE = ROOT / "examples" / "paper" / "kappa3_mouse.usda"
+CASES = ("static", "rig", "cache", "ranges", "sizes")
 RUN = ("import json, resource, sys, time; t = time.perf_counter(); import usd_hairfield; "
        "usd_hairfield.process(sys.argv[1], **json.loads(sys.argv[2])); "
        "print(json.dumps({'seconds': time.perf_counter() - t, "
@@ -108,30 +111,41 @@ def ranges_side_by_side(source: Path, frames: int) -> float:
 
 
 def main() -> int:
-    frames = int(sys.argv[1]) if len(sys.argv) > 1 else 240
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("frames", type=int, nargs="?", default=240, help="frames of the rig and the cache")
+    parser.add_argument("--only", nargs="+", choices=CASES, default=CASES,
+                        help="cases to run: static, rig, cache (one range), ranges (two side by side), "
+                             "sizes (the hair layer against the frame count)")
+    args = parser.parse_args()
+    frames, cases = args.frames, set(args.only)
     with tempfile.TemporaryDirectory() as folder:
         folder = Path(folder)
-        static = folder / "static" / "mouse.usda"
-        static.parent.mkdir()
-        copy_mouse(static, frames).GetRootLayer().Save()
-        print(json.dumps({"case": "static", **run(static)}))
-        rig = folder / "rig" / "mouse.usda"
-        rig.parent.mkdir()
-        print(json.dumps({"case": f"rig, {frames} frames", **run(rigged_mouse(rig, frames))}))
+        if "static" in cases:
+            static = folder / "static" / "mouse.usda"
+            static.parent.mkdir()
+            copy_mouse(static, frames).GetRootLayer().Save()
+            print(json.dumps({"case": "static", **run(static)}))
+        if "rig" in cases:
+            rig = folder / "rig" / "mouse.usda"
+            rig.parent.mkdir()
+            print(json.dumps({"case": f"rig, {frames} frames", **run(rigged_mouse(rig, frames))}))
         cache = folder / "cache" / "mouse.usda"
-        cache.parent.mkdir()
-        point_cache_mouse(cache, frames)
-        one = run(cache)
-        print(json.dumps({"case": f"point cache, {frames} frames, one range", **one,
-                          "frames_per_second": frames / one["seconds"]}))
-        two = ranges_side_by_side(cache, frames)
-        print(json.dumps({"case": f"point cache, {frames} frames, two ranges side by side",
-                          "seconds": two, "frames_per_second": frames / two}))
-        clip_bytes = sum(p.stat().st_size for p in (cache.parent / "mouse.hair.clips").glob("*.usdc"))
-        print(json.dumps({"case": "clip files", "frames": frames, "mib": clip_bytes / 2**20}))
-        for count in (10, 40, frames):
+        if cases & {"cache", "ranges"}:
+            cache.parent.mkdir()
+            point_cache_mouse(cache, frames)
+        if "cache" in cases:
+            one = run(cache)
+            print(json.dumps({"case": f"point cache, {frames} frames, one range", **one,
+                              "frames_per_second": frames / one["seconds"]}))
+            clip_bytes = sum(p.stat().st_size for p in (cache.parent / "mouse.hair.clips").glob("*.usdc"))
+            print(json.dumps({"case": "clip files", "frames": frames, "mib": clip_bytes / 2**20}))
+        if "ranges" in cases:
+            two = ranges_side_by_side(cache, frames)
+            print(json.dumps({"case": f"point cache, {frames} frames, two ranges side by side",
+                              "seconds": two, "frames_per_second": frames / two}))
+        for count in (10, 40, frames) if "sizes" in cases else ():
             sized = folder / f"size{count}" / "mouse.usda"
-            sized.parent.mkdir()
+            sized.parent.mkdir(exist_ok=True)
             point_cache_mouse(sized, count)
             run(sized, frames="1:1")  # the hair layer is the same whatever frames are computed
             print(json.dumps({"case": "hair layer size", "frames": count,
