@@ -98,3 +98,21 @@ def test_a_large_coats_chunks_grow_as_tasks_and_give_the_same_bytes(tmp_path, sc
     assert sorted(c.GetName() for c in stage.GetPrimAtPath("/Ball_hair").GetChildren()) == ["curves_0000", "curves_0001", "curves_0002",
                                                                 "field"]
     assert len([t for t in tasks.data if t["key"].startswith("_grow_shared")]) == 3
+
+
+def test_one_coat_is_cut_into_a_piece_per_worker_slot_with_the_same_bytes(tmp_path, scheduler, monkeypatch):
+    from distributed import Client, get_task_stream
+
+    from usd_hairfield.pipeline import parallel
+
+    monkeypatch.setattr(parallel, "MIN_PARALLEL_HAIRS", 1000)
+    monkeypatch.setattr(runners.DaskRunner, "slots", 3)  # as if the cluster ran three tasks at once
+    local, remote = tmp_path / "local", tmp_path / "remote"
+    for folder in (local, remote):
+        folder.mkdir()
+        wobbling_ball(folder / "ball.usda", 2)
+    usd_hairfield.process(local / "ball.usda")
+    with Client(scheduler, timeout=60) as client, get_task_stream(client) as tasks:
+        usd_hairfield.process(remote / "ball.usda", scheduler=scheduler)
+    assert digests(remote) == digests(local)
+    assert len([t for t in tasks.data if t["key"].startswith("_grow_shared")]) == 3

@@ -213,3 +213,15 @@ def test_influences_without_a_skeleton_are_an_error_naming_the_mesh(tmp_path, ca
     assert main(["process", str(source)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "/Arm/Geo/Skin: the mesh has skel:jointIndices but no skel:skeleton" in err[0]
+
+
+def test_an_inbetween_with_the_wrong_number_of_offsets_is_an_error_naming_the_mesh(tmp_path):
+    def short(binding):
+        shape = UsdSkel.BlendShape(binding.GetPrim().GetStage().GetPrimAtPath("/Arm/Geo/Skin/bulge"))
+        shape.GetInbetween("half").SetOffsets(np.zeros((3, 3), dtype=np.float32))
+
+    source = _edit_rig(arm_rig(tmp_path / "arm.usda", count=200, blend_shape=True, inbetween=True), short)
+    with pytest.raises(ConstraintError, match="inbetweens:half has 3 offsets") as error:
+        usd_hairfield.process(source)
+    assert "/Arm/Geo/Skin" in str(error.value)
+    assert not (tmp_path / "arm.hair.usdc").exists()
