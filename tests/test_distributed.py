@@ -80,12 +80,11 @@ def test_an_unreachable_scheduler_is_one_error_line_and_nothing_is_written(tmp_p
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ball.usda"]
 
 
-def test_a_large_coats_chunks_grow_as_tasks_and_give_the_same_bytes(tmp_path, scheduler, monkeypatch):
-    """Just above a (patched) chunk size, the coat is curves_0000 … curves_0002, grown on the worker."""
+def _chunk_tasks_of_a_remote_run_matching_a_local_one(tmp_path, scheduler) -> int:
+    """Process the same 2-frame ball here and on ``scheduler``; check the bytes match and return how
+    many chunk-growing tasks the cluster ran."""
     from distributed import Client, get_task_stream
-    from pxr import Usd
 
-    monkeypatch.setattr(hair_prim, "CHUNK_HAIRS", 600)
     local, remote = tmp_path / "local", tmp_path / "remote"
     for folder in (local, remote):
         folder.mkdir()
@@ -94,25 +93,23 @@ def test_a_large_coats_chunks_grow_as_tasks_and_give_the_same_bytes(tmp_path, sc
     with Client(scheduler, timeout=60) as client, get_task_stream(client) as tasks:
         usd_hairfield.process(remote / "ball.usda", scheduler=scheduler)
     assert digests(remote) == digests(local)
-    stage = Usd.Stage.Open(str(local / "ball.hair.usdc"))
-    assert sorted(c.GetName() for c in stage.GetPrimAtPath("/Ball_hair").GetChildren()) == ["curves_0000", "curves_0001", "curves_0002",
-                                                                "field"]
-    assert len([t for t in tasks.data if t["key"].startswith("_grow_shared")]) == 3
+    return len([t for t in tasks.data if t["key"].startswith("_grow_shared")])
+
+
+def test_a_large_coats_chunks_grow_as_tasks_and_give_the_same_bytes(tmp_path, scheduler, monkeypatch):
+    """Just above a (patched) chunk size, the coat is curves_0000 … curves_0002, grown on the worker."""
+    from pxr import Usd
+
+    monkeypatch.setattr(hair_prim, "CHUNK_HAIRS", 600)
+    assert _chunk_tasks_of_a_remote_run_matching_a_local_one(tmp_path, scheduler) == 3
+    stage = Usd.Stage.Open(str(tmp_path / "local" / "ball.hair.usdc"))
+    assert sorted(c.GetName() for c in stage.GetPrimAtPath("/Ball_hair").GetChildren()) == [
+        "curves_0000", "curves_0001", "curves_0002", "field"]
 
 
 def test_one_coat_is_cut_into_a_piece_per_worker_slot_with_the_same_bytes(tmp_path, scheduler, monkeypatch):
-    from distributed import Client, get_task_stream
-
     from usd_hairfield.pipeline import parallel
 
     monkeypatch.setattr(parallel, "MIN_PARALLEL_HAIRS", 1000)
     monkeypatch.setattr(runners.DaskRunner, "slots", 3)  # as if the cluster ran three tasks at once
-    local, remote = tmp_path / "local", tmp_path / "remote"
-    for folder in (local, remote):
-        folder.mkdir()
-        wobbling_ball(folder / "ball.usda", 2)
-    usd_hairfield.process(local / "ball.usda")
-    with Client(scheduler, timeout=60) as client, get_task_stream(client) as tasks:
-        usd_hairfield.process(remote / "ball.usda", scheduler=scheduler)
-    assert digests(remote) == digests(local)
-    assert len([t for t in tasks.data if t["key"].startswith("_grow_shared")]) == 3
+    assert _chunk_tasks_of_a_remote_run_matching_a_local_one(tmp_path, scheduler) == 3
