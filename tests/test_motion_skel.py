@@ -127,6 +127,30 @@ def test_blend_shapes_move_the_hair_with_the_skin(tmp_path):
     assert np.abs(swollen).max() > 1.0  # the arm both bent and swelled
 
 
+def test_blend_shape_inbetweens_move_the_hair_as_usd_moves_the_skin(tmp_path):
+    result = usd_hairfield.process(arm_rig(tmp_path / "arm.usda", count=800, frames=5, blend_shape=True,
+                                           inbetween=True))
+    stage = Usd.Stage.Open(str(result.groomed_layer))
+    binding = UsdSkel.BindingAPI(stage.GetPrimAtPath("/Arm/Geo/Skin_hair/curves"))
+    shape = UsdSkel.BlendShape(stage.GetPrimAtPath(binding.GetBlendShapeTargetsRel().GetTargets()[0]))
+    (half,) = shape.GetInbetweens()
+    assert half.GetAttr().GetBaseName() == "half" and half.GetWeight() == 0.5
+    assert len(half.GetOffsets()) == len(shape.GetPointIndicesAttr().Get())
+    # frames 2 and 4 (weights 1/4, 3/4) fall between the in-between and its neighbours
+    baked = _roots_follow_the_baked_skin(result, 5, 1e-4)
+    skin = UsdGeom.Mesh(baked.GetPrimAtPath("/Arm/Geo/Skin"))
+    shifted = np.asarray(skin.GetPointsAttr().Get(3)) - np.asarray(skin.GetPointsAttr().Get(1))
+    assert np.abs(shifted).max() > 1.0  # the arm bent and swelled through the in-between
+    problems = usd_hairfield.validate(result.groomed_layer)
+    assert not [p for p in problems if p.is_error or "Skel" in p.validator], problems
+
+
+def test_baked_skinning_follows_blend_shape_inbetweens(tmp_path):
+    result = usd_hairfield.process(arm_rig(tmp_path / "arm.usda", count=800, frames=5, blend_shape=True,
+                                           inbetween=True), bake_skinning=True)
+    _roots_follow_the_baked_skin(result, 5, 1e-4)
+
+
 def test_constant_influences_and_the_meshs_own_joint_order(tmp_path):
     result = usd_hairfield.process(arm_rig(tmp_path / "arm.usda", count=500, influences="constant",
                                            joints_on_mesh=True))
@@ -134,6 +158,19 @@ def test_constant_influences_and_the_meshs_own_joint_order(tmp_path):
     binding = UsdSkel.BindingAPI(stage.GetPrimAtPath("/Arm/Geo/Skin_hair/curves"))
     assert list(binding.GetJointsAttr().Get()) == ["shoulder/elbow", "shoulder"]
     assert set(binding.GetJointIndicesPrimvar().Get()) == {0}
+    _roots_follow_the_baked_skin(result, 4, 1e-4)
+
+
+def test_a_skeleton_bound_on_an_ancestor_is_inherited_by_the_mesh_and_its_hair(tmp_path):
+    source = arm_rig(tmp_path / "arm.usda", count=500)
+    stage = Usd.Stage.Open(str(source))
+    UsdSkel.BindingAPI(stage.GetPrimAtPath("/Arm/Geo/Skin")).GetSkeletonRel().ClearTargets(True)
+    UsdSkel.BindingAPI.Apply(stage.GetPrimAtPath("/Arm/Geo")).CreateSkeletonRel().SetTargets(["/Arm/Skel"])
+    stage.GetRootLayer().Save()
+    result = usd_hairfield.process(source)
+    groomed = Usd.Stage.Open(str(result.groomed_layer))
+    curves = UsdSkel.BindingAPI(groomed.GetPrimAtPath("/Arm/Geo/Skin_hair/curves"))
+    assert curves.GetSkeletonRel().GetTargets() == ["/Arm/Skel"]
     _roots_follow_the_baked_skin(result, 4, 1e-4)
 
 
@@ -176,3 +213,15 @@ def test_influences_without_a_skeleton_are_an_error_naming_the_mesh(tmp_path, ca
     assert main(["process", str(source)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "/Arm/Geo/Skin: the mesh has skel:jointIndices but no skel:skeleton" in err[0]
+
+
+def test_an_inbetween_with_the_wrong_number_of_offsets_is_an_error_naming_the_mesh(tmp_path):
+    def short(binding):
+        shape = UsdSkel.BlendShape(binding.GetPrim().GetStage().GetPrimAtPath("/Arm/Geo/Skin/bulge"))
+        shape.GetInbetween("half").SetOffsets(np.zeros((3, 3), dtype=np.float32))
+
+    source = _edit_rig(arm_rig(tmp_path / "arm.usda", count=200, blend_shape=True, inbetween=True), short)
+    with pytest.raises(ConstraintError, match="inbetweens:half has 3 offsets") as error:
+        usd_hairfield.process(source)
+    assert "/Arm/Geo/Skin" in str(error.value)
+    assert not (tmp_path / "arm.hair.usdc").exists()

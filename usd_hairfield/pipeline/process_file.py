@@ -63,7 +63,8 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
             for job, mesh in zip(mesh_jobs, solved):
                 for message in mesh.warnings:
                     log.warning(message)
-                authored = author_hair(stage, _mesh_hair(job, mesh, opts, jobs, hair_path, bar), motion)
+                mesh_hair = _mesh_hair(job, mesh, opts, jobs, hair_path, bar, tasks if opts.scheduler else None)
+                authored = author_hair(stage, mesh_hair, motion)
                 new_files.extend(authored.new_files)
                 for message in authored.warnings:
                     log.warning(message)
@@ -84,12 +85,14 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
 
 
 def _mesh_hair(job: MeshJob, mesh: SolvedMesh, opts: ProcessOptions, jobs: int, hair_path: Path,
-               bar: Progress) -> MeshHair:
-    """What ``io`` authors for one mesh: its coat grown lazily, chunk by chunk, as it is written, and
-    its proxy grown once from the plan (never from the coat: the coat is never whole in memory)."""
+               bar: Progress, runner) -> MeshHair:
+    """What ``io`` authors for one mesh: its coat grown lazily, chunk by chunk, as it is written (on
+    ``runner``'s workers when there is one), and its proxy grown once from the plan (never from the
+    coat: the coat is never whole in memory)."""
     plan = mesh.plan
     ranges = chunk_ranges(plan.n_hairs)
-    coats = grow_chunks(job.source.mesh, mesh.tangent_field, plan, [(a, b) for _, a, b in ranges], jobs)
+    coats = grow_chunks(job.source.mesh, mesh.tangent_field, plan, [(a, b) for _, a, b in ranges], jobs,
+                        runner)
     if plan.proxy_index is not None and len(ranges) == 1 and len(plan.proxy_index) == plan.n_hairs:
         coats = [next(coats)]   # a small coat is its own proxy: grown once
         proxy = coats[0]
