@@ -32,10 +32,10 @@ def test_character_at_mouse_density_is_refused_before_any_hair_is_allocated():
     assert "hairfield:count" in message and "primvars:hairfield:density" in message
 
 
-def test_max_hairs_and_budget_limits():
+def test_max_hairs_caps_and_the_budget_limits():
     mesh = grid_plane(4, 4, 10.0)                         # 100 mm² → 6,320 hairs
-    with pytest.raises(BudgetError, match="over the limit of 1,000 hairs"):
-        plan_coat(mesh, FlatField(), CoatRequest(mm_per_unit=1.0, max_hairs=1000))
+    capped = plan_coat(mesh, FlatField(), CoatRequest(mm_per_unit=1.0, max_hairs=1000))
+    assert (capped.n_hairs, capped.asked_hairs) == (1000, 6320)
     per_hair = bytes_per_hair(resolve_types("mouse"))
     assert 250 <= per_hair <= 450
     with pytest.raises(BudgetError, match="memory budget"):

@@ -15,6 +15,8 @@ import argparse
 import logging
 import sys
 
+from usd_hairfield import __version__
+
 EXIT_OK, EXIT_INVALID, EXIT_USAGE = 0, 1, 2
 
 
@@ -22,6 +24,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="usdhair", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--debug", action="store_true", help="show tracebacks and debug logging")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    # Its own dest: a subcommand's --quiet default would overwrite the value given before it.
+    parser.add_argument("--quiet", "-q", dest="quiet_before", action="store_true",
+                        help="no progress or informational lines (also accepted after the command)")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
     process = commands.add_parser("process", help="grow the hair of every groomed mesh in a file")
@@ -39,7 +45,10 @@ def build_parser() -> argparse.ArgumentParser:
                          help="world-space wind direction for --method wind (default: down)")
     process.add_argument("--rest-frame", type=float, metavar="TIME",
                          help="time code of the rest pose of deforming meshes (default: first sample)")
-    process.add_argument("--max-hairs", type=int, metavar="N", help="refuse coats above N hairs per mesh")
+    process.add_argument("--count", type=int, metavar="N",
+                         help="hairs per mesh, overriding hairfield:count (0 = density x area)")
+    process.add_argument("--max-hairs", type=int, metavar="N",
+                         help="cap each mesh's coat at N hairs (the density is scaled down, with a warning)")
     process.add_argument("--jobs", "-j", type=int, default=1, metavar="N",
                          help="worker processes (default 1; 0 = one per core, at most 4); "
                               "the output does not depend on it")
@@ -97,7 +106,12 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--wind needs --method wind")
     if getattr(args, "make_tx", False) and not args.bake_maps:
         parser.error("--make-tx needs --bake-maps")
-    _configure_logging(quiet=getattr(args, "quiet", False), debug=args.debug)
+    if (getattr(args, "count", None) or 0) < 0:
+        parser.error("--count must be 0 (density x area) or more")
+    if getattr(args, "max_hairs", None) is not None and args.max_hairs < 1:
+        parser.error("--max-hairs must be 1 or more")
+    args.quiet = args.quiet_before or getattr(args, "quiet", False)
+    _configure_logging(quiet=args.quiet, debug=args.debug)
     from .errors import HairFieldError
 
     try:
@@ -117,7 +131,8 @@ def _process(args) -> int:
 
     result = process(args.input, args.output, bake_maps=args.bake_maps, map_format=args.map_format,
                      make_tx=args.make_tx,
-                     method=args.method, max_hairs=args.max_hairs, rest_frame=args.rest_frame,
+                     method=args.method, count=args.count, max_hairs=args.max_hairs,
+                     rest_frame=args.rest_frame,
                      wind_direction=args.wind, jobs=args.jobs, progress=not args.quiet)
     log = logging.getLogger("usd_hairfield")
     for mesh in result.meshes:

@@ -35,25 +35,28 @@ def estimate_hairs(mesh: TriMesh, request: CoatRequest) -> int:
     return int(round(density_field(mesh, request).expected_hairs))
 
 
+def capped_hairs(n_hairs: int, request: CoatRequest) -> int:
+    """The hairs a coat gets: ``n_hairs``, or ``request.max_hairs`` when it caps them (``--max-hairs``:
+    the density is scaled down everywhere alike, the roots being drawn from its shape)."""
+    return n_hairs if request.max_hairs is None else min(n_hairs, int(request.max_hairs))
+
+
 def check_budget(n_hairs: int, request: CoatRequest, types: tuple[HairType, ...]) -> None:
-    """Refuse a coat above ``request.max_hairs`` or ``request.memory_budget``.
+    """Refuse a coat above ``request.memory_budget``.
 
     Raises
     ------
     BudgetError
-        One line: how many hairs, how much memory, and which attribute sets the count.
+        One line: how many hairs, how much memory, and which attribute or flag sets the count.
     """
     per_hair = bytes_per_hair(types)
     need = n_hairs * per_hair
-    limits = []
-    if request.max_hairs is not None and n_hairs > request.max_hairs:
-        limits.append(f"the limit of {request.max_hairs:,} hairs")
     if need > request.memory_budget:
-        limits.append(f"the memory budget of {_gib(request.memory_budget)}")
-    if limits:
         raise BudgetError(
             f"the coat would have {n_hairs:,} hairs needing about {_gib(need)} ({per_hair} bytes per "
-            f"hair), over {' and '.join(limits)}; set {tokens.COUNT} or lower {tokens.DENSITY_PRIMVAR}")
+            f"hair), over the memory budget of {_gib(request.memory_budget)}; set {tokens.COUNT} or "
+            f"lower {tokens.DENSITY_PRIMVAR}, or cap it with usdhair process --max-hairs N "
+            f"(or --count N)")
 
 
 def _gib(n_bytes: float) -> str:

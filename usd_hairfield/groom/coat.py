@@ -16,7 +16,7 @@ from ..errors import InputError
 from ..mesh.geometry import normalize_rows, project_to_tangent, row_norms, vertex_normals
 from ..mesh.topology import TriMesh
 from ..schema import tokens
-from .budget import check_budget, estimate_hairs
+from .budget import capped_hairs, check_budget, estimate_hairs
 from .density import density_field
 from .follicles import follicle_roots
 from .presets import HairType, resolve_types, straight_type
@@ -53,6 +53,7 @@ class CoatPlan:
     region_area_mm2 : (R + 1,) skin area of every region in mm², the last entry outside any region.
     salt : seeds the per-hair random numbers of the shapes.
     smooth_normals : (n, 3) vertex normals, for ``method="wind"`` (no field there).
+    asked_hairs : the hairs the request asked for before ``max_hairs`` capped them.
     """
 
     request: CoatRequest
@@ -64,6 +65,7 @@ class CoatPlan:
     region_area_mm2: np.ndarray
     salt: int
     smooth_normals: np.ndarray | None = None
+    asked_hairs: int = 0
 
     @property
     def n_hairs(self) -> int:
@@ -122,7 +124,7 @@ def plan_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -
     ConstraintError
         Bad density primvar, region or hair type values.
     BudgetError
-        The coat would exceed ``request.max_hairs`` or ``request.memory_budget``.
+        The coat (after the ``request.max_hairs`` cap) would exceed ``request.memory_budget``.
     """
     check_request(request)
     if request.method == "field" and field is None:
@@ -130,7 +132,8 @@ def plan_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -
     types = resolve_types(request.preset, request.hair_types)
     if request.method == "wind":
         types = (straight_type(types),)
-    n = estimate_hairs(mesh, request)
+    asked = estimate_hairs(mesh, request)
+    n = capped_hairs(asked, request)
     check_budget(n, request, types)
 
     roots_seed, probe_seed, type_seed, salt_seed = np.random.SeedSequence(int(request.seed)).spawn(4)
@@ -151,7 +154,7 @@ def plan_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -
                               weights=density.area_mm2, minlength=n_regions + 1)
     salt = int(salt_seed.generate_state(1, dtype=np.uint64)[0])
     normals = vertex_normals(mesh) if request.method == "wind" else None
-    return CoatPlan(request, types, tri, bary, type_id, region_id, region_area, salt, normals)
+    return CoatPlan(request, types, tri, bary, type_id, region_id, region_area, salt, normals, asked)
 
 
 def allocate_types(types: tuple[HairType, ...], region_id: np.ndarray, region_names: tuple[str, ...],

@@ -79,7 +79,7 @@ class CoatRequest:
         sampled at the corners' UVs), None = 1 everywhere.
     root_pattern : ``blueNoise`` or ``follicles`` (reaction–diffusion spacing in developmental
         waves, :mod:`.follicles`); the wind control always has white-noise roots.
-    max_hairs : refuse coats with more hairs than this (``--max-hairs``), None = no limit.
+    max_hairs : cap coats at this many hairs (``--max-hairs``: the density scaled down), None = no cap.
     memory_budget : refuse coats whose estimated memory exceeds this many bytes.
     """
 

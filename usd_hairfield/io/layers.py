@@ -13,6 +13,10 @@ from .atomic import atomic_path
 #: Layer metadata carried from the input to both outputs, so the hair lands in the same units/axes.
 CARRIED_METADATA = ("upAxis", "metersPerUnit", "startTimeCode", "endTimeCode", "timeCodesPerSecond",
                     "framesPerSecond", "defaultPrim")
+#: The extensions a hair layer may have: formats every USD tool reads (SPEC §12).
+LAYER_EXTENSIONS = (".usd", ".usda", ".usdc")
+#: The groomed layer's documentation: how :mod:`.provenance` knows a layer usdhair wrote.
+GROOMED_DOCUMENTATION = "usd_hairfield: the input with its generated hair layered over it"
 
 
 def output_paths(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None = None):
@@ -24,14 +28,8 @@ def output_paths(input_path: str | os.PathLike, hair_layer: str | os.PathLike | 
     """
     source = Path(input_path)
     hair = Path(hair_layer) if hair_layer else source.with_name(f"{source.stem}.hair.usdc")
-    name = hair.name
-    for suffix in (".hair.usdc", ".hair.usda", ".hair.usd"):
-        if name.endswith(suffix):
-            base = name[: -len(suffix)]
-            break
-    else:
-        base = hair.stem
-    groomed = hair.with_name(f"{base}.groomed.usda")
+    check_layer_name(hair)
+    groomed = groomed_path(hair)
     resolved = {p.resolve() for p in (hair, groomed)}
     if source.resolve() in resolved:
         raise InputError("the output would overwrite the input; choose another -o", file=str(source))
@@ -39,6 +37,25 @@ def output_paths(input_path: str | os.PathLike, hair_layer: str | os.PathLike | 
         raise InputError("the hair layer and the groomed layer would be the same file; "
                          "name the hair layer *.hair.usdc", file=str(hair))
     return hair, groomed
+
+
+def groomed_path(hair: Path) -> Path:
+    """The groomed layer beside a hair layer: ``.hair.usdc`` (or just the extension) → ``.groomed.usda``."""
+    name = hair.name
+    for suffix in (".hair.usdc", ".hair.usda", ".hair.usd"):
+        if name.endswith(suffix):
+            return hair.with_name(f"{name[: -len(suffix)]}.groomed.usda")
+    return hair.with_name(f"{hair.stem}.groomed.usda")
+
+
+def check_layer_name(hair: Path) -> None:
+    """Refuse a hair layer that is a folder or has an extension USD tools would not load as a layer."""
+    if hair.is_dir():
+        raise OutputError("-o names a folder; name the hair layer file in it, e.g. "
+                          f"{(hair / 'shot.hair.usdc').as_posix()}", file=str(hair))
+    if hair.suffix not in LAYER_EXTENSIONS:
+        raise OutputError(f"-o must name a {', '.join(LAYER_EXTENSIONS[:-1])} or {LAYER_EXTENSIONS[-1]} "
+                          f"file, not {hair.suffix or 'a name without extension'}", file=str(hair))
 
 
 def check_writable(path: Path) -> None:
@@ -102,7 +119,7 @@ def save_layers(hair: Sdf.Layer, input_path: Path, hair_path: Path, groomed_path
     copy_metadata(hair, groomed)
     groomed.subLayerPaths.append(_relative(hair_path, groomed_path.parent))
     groomed.subLayerPaths.append(_relative(input_path, groomed_path.parent))
-    groomed.documentation = "usd_hairfield: the input with its generated hair layered over it"
+    groomed.documentation = GROOMED_DOCUMENTATION
     with atomic_path(groomed_path) as temporary:
         if not groomed.Export(str(temporary)):
             raise OutputError("USD could not write the groomed layer", file=str(groomed_path))

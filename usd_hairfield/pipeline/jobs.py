@@ -7,7 +7,7 @@ worker process.
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -76,6 +76,8 @@ def read_job(prim: Usd.Prim, opts: ProcessOptions) -> MeshJob:
     wind = down if opts.wind_direction is None else to_mesh_local(prim, opts.wind_direction, time)
     request = coat_request(source, method=opts.method, max_hairs=opts.max_hairs, wind_direction=wind,
                            density_scale=painted_density_scale(source))
+    if opts.count is not None:
+        request = replace(request, count=opts.count)
     constraints = field_constraints(source.mesh, source.vertex_constraint, source.face_constraint,
                                     source.edge_constraint, source.edge_weight)
     return MeshJob(str(prim.GetPath()), source, constraints, down, request)
@@ -90,6 +92,9 @@ def solve_job(job: MeshJob) -> SolvedMesh:
         plan = plan_coat(job.source.mesh, tangent_field, job.request)
     except HairFieldError as exc:
         raise exc.located(prim=job.prim_path)
+    if plan.asked_hairs > plan.n_hairs:
+        warnings.append(f"{job.prim_path}: {plan.asked_hairs:,} hairs capped at {plan.n_hairs:,} "
+                        f"(--max-hairs): the density is scaled down by {plan.n_hairs / plan.asked_hairs:.3g}")
     return SolvedMesh(tangent_field, plan, tuple(warnings))
 
 

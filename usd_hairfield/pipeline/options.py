@@ -16,7 +16,9 @@ class ProcessOptions:
     map_format : ``exr``, ``png`` or ``tif``.
     make_tx : also write a mip-mapped ``.tx`` of every direction map (OpenImageIO's make_texture).
     method : ``field`` (the paper's method) or ``wind`` (its control experiment).
-    max_hairs : refuse coats above this many hairs per mesh.
+    count : hairs per mesh, overriding every mesh's ``hairfield:count`` (0 = density × area);
+        None = as authored.
+    max_hairs : cap every mesh's coat at this many hairs (its density scaled down, with a warning).
     rest_frame : time code of the rest pose for deforming meshes.
     wind_direction : world-space direction of the ``wind`` method (default: down, −upAxis).
     jobs : worker processes for the fields and the hair (0 = one per core, at most
@@ -30,6 +32,7 @@ class ProcessOptions:
     map_format: str = "exr"
     make_tx: bool = False
     method: str = "field"
+    count: int | None = None
     max_hairs: int | None = None
     rest_frame: float | None = None
     wind_direction: tuple | None = None

@@ -8,8 +8,10 @@ from pathlib import Path
 
 from ..errors import HairFieldError, InputError
 from ..io import layers
+from ..io.provenance import refuse_own_output
 from ..io.hair_prim import DirectionMapRequest, MeshHair, author_hair, chunk_ranges
 from ..progress import Progress
+from ..schema import rules
 from .jobs import MeshJob, SolvedMesh, groomable_meshes, read_job, solve_job
 from .options import ProcessOptions
 from .parallel import grow_chunks, parallel_map, worker_count
@@ -38,10 +40,15 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
         raise InputError(f"unknown method {opts.method!r} (use 'field' or 'wind')")
     if opts.jobs < 0:
         raise InputError(f"jobs must be 0 (one per core) or more (got {opts.jobs})")
+    if opts.count is not None:
+        rules.FIELD_SETTINGS["count"].check(opts.count, "count", error=InputError)
+    if opts.max_hairs is not None and not (isinstance(opts.max_hairs, int) and opts.max_hairs >= 1):
+        raise InputError(f"max_hairs must be a whole number >= 1 (got {opts.max_hairs!r})")
     jobs = worker_count(opts.jobs)
     input_path = Path(input_path)
     hair_path, groomed_path = layers.output_paths(input_path, hair_layer)
     input_layer = layers.open_input(input_path)
+    refuse_own_output(input_layer, input_path)
     layers.check_writable(hair_path)
     stage, hair = layers.authoring_stage(input_layer)
     new_files: list[Path] = []
