@@ -13,9 +13,11 @@ The user-facing floor: it may import the stages below it (mesh, field, schema); 
 from .constraints import (get_edge_constraints, get_face_constraints, get_vertex_constraints,
                           set_edge_constraints, set_face_constraints, set_vertex_constraints)
 from .hair_types import set_hair_type
+from .positions import edge_path, nearest_face, nearest_vertex
 from .regions import add_region
 from .settings import apply_hair_field
 
 __all__ = ["apply_hair_field", "set_vertex_constraints", "get_vertex_constraints",
            "set_face_constraints", "get_face_constraints", "set_edge_constraints",
-           "get_edge_constraints", "add_region", "set_hair_type"]
+           "get_edge_constraints", "add_region", "set_hair_type", "nearest_vertex", "nearest_face",
+           "edge_path"]
