@@ -107,6 +107,12 @@ def field_constraints(mesh: TriMesh, vertex_values, face_values, half_edge_value
         edge_value=value, edge_weight=weight)
 
 
+def authored_constraints(source) -> FieldConstraints:
+    """:func:`field_constraints` of a mesh as the mesh stage read it (a ``mesh.read.MeshInput``)."""
+    return field_constraints(source.mesh, source.vertex_constraint, source.face_constraint,
+                             source.edge_constraint, source.edge_weight)
+
+
 def check_constraints(mesh: TriMesh, constraints: FieldConstraints) -> None:
     """Raise :class:`ConstraintError` when a constraint array has the wrong size or is not finite."""
     expected = {"vertex": mesh.n_points, "triangle": len(mesh.triangles),

@@ -15,7 +15,8 @@ from pxr import Gf, Usd, UsdGeom
 
 from ..errors import HairFieldError
 from ..field import FieldConstraints, TangentField, solve_field
-from ..field.constraints import field_constraints
+from ..field.balance import imbalance_messages
+from ..field.constraints import authored_constraints
 from ..groom.coat import CoatPlan, plan_coat
 from ..groom.request import CoatRequest, coat_request
 from ..io.density_map import painted_density_scale
@@ -78,8 +79,7 @@ def read_job(prim: Usd.Prim, opts: ProcessOptions) -> MeshJob:
                            density_scale=painted_density_scale(source))
     if opts.count is not None:
         request = replace(request, count=opts.count)
-    constraints = field_constraints(source.mesh, source.vertex_constraint, source.face_constraint,
-                                    source.edge_constraint, source.edge_weight)
+    constraints = authored_constraints(source)
     return MeshJob(str(prim.GetPath()), source, constraints, down, request)
 
 
@@ -113,6 +113,7 @@ def _solve_and_warn(source: MeshInput, constraints: FieldConstraints, down: np.n
                        f"pieces have no constraints (pieces {_pieces(mesh, unconstrained)}); their hair is "
                        f"combed downwards (-{source.up_axis}, projected onto the skin)")
         warnings.append(message)
+    warnings.extend(f"{source.prim_path}: {message}" for message in imbalance_messages(mesh, constraints))
     return tangent_field
 
 

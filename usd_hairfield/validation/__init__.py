@@ -65,6 +65,9 @@ CHECKS = {
         "The mesh, and each of its connected components, carries at least one constraint; where "
         "none does, the field falls back to the stage's down direction along the surface (a "
         "warning)."),
+    "Balance": (True,
+        "On every closed piece of the mesh the sources and sinks balance, and so do the vortices; "
+        "where they do not, the field spreads the excess over the whole piece (a warning)."),
     "HairBudget": (True,
         f"The number of hairs ({tokens.COUNT}, or density × area in mm² through the stage's "
         f"metersPerUnit) fits the groom stage's memory budget."),

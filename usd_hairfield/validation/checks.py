@@ -14,6 +14,8 @@ import numpy as np
 from pxr import Usd, UsdGeom
 
 from ..errors import BudgetError, HairFieldError
+from ..field.balance import imbalance_messages
+from ..field.constraints import authored_constraints
 from ..groom.budget import check_budget, estimate_hairs
 from ..groom.presets import resolve_types
 from ..groom.request import CoatRequest, check_request, coat_request
@@ -193,6 +195,14 @@ def coverage(prim: Usd.Prim):
     first_point = int(np.argmax(mesh.vertex_component == free[0]))
     return [(WARNING, f"{free.size} of {int(used.sum())} connected components have no constraint "
                       f"(first: the one with point {first_point}); they get the fallback direction")]
+
+
+def balance(prim: Usd.Prim):
+    """``usdHairField:Balance`` (its rule: ``CHECKS['Balance']`` in the package)."""
+    source = _mesh_input(prim)
+    if source is None:
+        return []
+    return [(WARNING, message) for message in imbalance_messages(source.mesh, authored_constraints(source))]
 
 
 def hair_budget(prim: Usd.Prim):
