@@ -81,6 +81,7 @@ def test_registry_knows_the_three_types(registry):
     (tokens.COUNT, "int", 0, None),
     (tokens.SEED, "int", 0, None),
     (tokens.EDGE_WEIGHT, "float", 10.0, None),
+    (tokens.COMB_WEIGHT, "float", 100.0, None),
     (tokens.LIFT_ANGLE, "float", 20.0, None),
     (tokens.LENGTH_SCALE, "float", 1.0, None),
     (tokens.REGION_BLEND, "float", 0.0, None),
@@ -108,7 +109,8 @@ def test_hair_field_api_preset_tokens_and_output_relationship(registry):
     assert tuple(definition.GetAttributeDefinition(tokens.PRESET).GetMetadata("allowedTokens")) == \
         tokens.PRESET_TOKENS
     assert definition.GetRelationshipDefinition(tokens.OUTPUT)
-    assert len(definition.GetPropertyNames()) == 18
+    assert definition.GetRelationshipDefinition(tokens.COMBS)
+    assert len(definition.GetPropertyNames()) == 20
 
 
 def test_region_and_hair_type_properties(registry, stage):

@@ -294,7 +294,7 @@ def test_registering_twice_is_safe():
     registry = UsdValidation.ValidationRegistry()
     names = [m.name for m in registry.GetValidatorMetadataForKeyword(tokens.VALIDATOR_KEYWORD)]
     assert sorted(names) == sorted(validator_names())
-    assert len(names) == 9
+    assert len(names) == 10
 
 
 def test_usd_validation_context_runs_ours_by_keyword():

@@ -10,6 +10,7 @@ processing accept, and a refusal reads the same in all three.
 The user-facing floor: it may import the stages below it (mesh, field, schema); nothing imports it.
 """
 
+from .combs import add_comb
 from .constraints import (get_edge_constraints, get_face_constraints, get_vertex_constraints,
                           set_edge_constraints, set_face_constraints, set_vertex_constraints)
 from .hair_types import set_hair_type
@@ -20,4 +21,4 @@ from .settings import apply_hair_field
 __all__ = ["apply_hair_field", "set_vertex_constraints", "get_vertex_constraints",
            "set_face_constraints", "get_face_constraints", "set_edge_constraints",
            "get_edge_constraints", "add_region", "set_hair_type", "nearest_vertex", "nearest_face",
-           "edge_path"]
+           "edge_path", "add_comb"]

@@ -12,6 +12,7 @@ from .prims import check_values, checked_mesh, where, with_hair_field, write_pri
 
 def apply_hair_field(mesh_prim: Usd.Prim, *, preset: str | None = None, count: int | None = None,
                      seed: int | None = None, edge_weight: float | None = None,
+                     comb_weight: float | None = None,
                      lift_angle: float | None = None, length_scale: float | None = None,
                      region_blend: float | None = None, bake_direction_map: bool | None = None,
                      direction_map_resolution: int | None = None, root_pattern: str | None = None,
@@ -25,6 +26,7 @@ def apply_hair_field(mesh_prim: Usd.Prim, *, preset: str | None = None, count: i
     count : total number of hairs, 0 = density × area.
     seed : seed of all randomness, in 0..2147483647.
     edge_weight : default weight W of edge constraints (dimensionless, >= 0).
+    comb_weight : weight of comb strokes per unit length (dimensionless, >= 0).
     lift_angle : angle between skin and the first segment of a hair, degrees in (0, 90].
     length_scale : factor on every hair length (> 0).
     region_blend : width of density blending across region borders, scene units (>= 0).
@@ -45,7 +47,8 @@ def apply_hair_field(mesh_prim: Usd.Prim, *, preset: str | None = None, count: i
     """
     prim = mesh_prim
     checked_mesh(prim)
-    given = dict(preset=preset, count=count, seed=seed, edge_weight=edge_weight, lift_angle=lift_angle,
+    given = dict(preset=preset, count=count, seed=seed, edge_weight=edge_weight, comb_weight=comb_weight,
+                 lift_angle=lift_angle,
                  length_scale=length_scale, region_blend=region_blend,
                  bake_direction_map=bake_direction_map, direction_map_resolution=direction_map_resolution,
                  root_pattern=root_pattern)

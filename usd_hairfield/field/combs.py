@@ -1,30 +1,31 @@
 """Comb strokes in Equation 1 (SPEC §11): a stroke laid on the skin acts like edge constraints along it.
 
 A stroke is a polyline in the mesh's local space, run from its first point to its last. It is sampled
-finely (``SAMPLING`` of the median edge length) and every sample goes to its closest skin point.
-Where two consecutive samples lie in triangles that share an edge, the stroke crosses that edge, and
-the edge gets the constraint the stroke's direction ``d`` asks of it: its tangential component
-``g = d · t`` (``t`` the unit edge, tail → head, ``d`` the unit direction of the stroke on the skin,
-strength 1 as an authored edge's ±1) — the Whitney 1-form of the constant field ``d`` on that edge,
-divided by the edge's length. The crossings of a triangle's entry and exit edges pin both components
-of the field there, so the field near the stroke runs along it.
+finely (``SAMPLING`` of the median edge length) and every sample goes to its closest skin point, in
+some triangle. There the stroke asks for the field ``d``, the unit direction of its path on the skin
+(strength 1, as an authored edge's ±1): the Whitney 1-form of the constant field ``d`` on the
+triangle's three edges, ``g = d · t`` on each (``t`` the unit edge, tail → head), which is what an
+edge constraint asks of one edge. A triangle's three edges pin both components of the field, so
+the field near the stroke runs along it whether the stroke crosses the edges or runs along them.
 
-Weights are per unit length of stroke, so the result does not depend on the resolution: each crossing
-stands for the stretch of stroke around it (half-way to the previous and the next crossing, ``λ``),
-and its weight is ``W λ / h`` in the units of ``FieldConstraints.edge_weight`` (whose W stands for an
-edge's own length ``h``): the penalty is ``W ∫_stroke ((u − d) · t)² dl`` whatever the mesh. Several
-crossings of one edge (two strokes, a stroke turning back) combine as weighted least squares.
+Weights are per unit length of stroke, so the result does not depend on the resolution: each sample
+stands for the stretch of path around it (half-way to its neighbours, ``λ``), shared by its
+triangle's edges: ``(2/3) W λ / h`` each in the units of ``FieldConstraints.edge_weight`` (whose W
+stands for an edge's own length ``h``). For a field off by ``δ`` in an equilateral triangle the three
+edges' ``(δ · t)²`` sum to ``(3/2)|δ|²``, so the penalty is ``W ∫_stroke |u − d|² dl`` on any mesh.
+Several wishes on one edge (neighbouring samples, two strokes) combine as weighted least squares.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..mesh.closest import nearest_on_mesh
 from ..mesh.geometry import normalize_rows
 from ..mesh.topology import TriMesh
+from .constraints import FieldConstraints
 
 #: Samples along a stroke, as a fraction of the median edge length: several per triangle crossed.
 SAMPLING = 0.2
@@ -70,9 +71,10 @@ def project_combs(mesh: TriMesh, strokes, weight: float) -> CombProjection:
         distance.append(float(away.max(initial=0.0)))
         near = away <= far
         paths.append(on_skin[near])
-        edge, value, stretch = _crossings(mesh, triangle, on_skin, near)
-        np.add.at(total_weight, edge, weight * stretch / lengths[edge])
-        np.add.at(weighted_value, edge, weight * stretch / lengths[edge] * value)
+        edge, value, stretch = _edge_wishes(mesh, triangle, on_skin, near)
+        pull = (2.0 / 3.0) * weight * stretch / lengths[edge]
+        np.add.at(total_weight, edge, pull)
+        np.add.at(weighted_value, edge, pull * value)
     value = np.divide(weighted_value, total_weight, out=np.zeros(mesh.n_edges), where=total_weight > 0)
     return CombProjection(value, total_weight, tuple(paths), np.asarray(distance, dtype=np.float64), far)
 
@@ -86,26 +88,49 @@ def _resample(points: np.ndarray, spacing: float) -> np.ndarray:
     return np.stack([np.interp(steps, arc, points[:, k]) for k in range(3)], axis=1)
 
 
-def _crossings(mesh: TriMesh, triangle: np.ndarray, on_skin: np.ndarray, near: np.ndarray):
-    """The edges a stroke's skin path crosses: ``(edge, value, stretch)`` per crossing.
+def _edge_wishes(mesh: TriMesh, triangle: np.ndarray, on_skin: np.ndarray, near: np.ndarray):
+    """What a stroke's skin path asks of the edges of the triangles it passes: ``(edge, value,
+    stretch)``, three per sample near the skin.
 
-    ``value`` is ``d · t`` of the crossed edge, ``stretch`` (scene units) the length of skin path the
-    crossing stands for. Steps between triangles that share no edge (past a corner, across a gap)
-    cross nothing; the path's length still counts towards its neighbours' stretches.
+    ``value`` is ``d · t`` of the edge, with ``d`` the path's direction at the sample in the
+    triangle's plane; ``stretch`` (scene units) the length of path the sample stands for.
     """
-    step = on_skin[1:] - on_skin[:-1]
-    kept = near[1:] & near[:-1]
-    step_length = np.where(kept, np.linalg.norm(step, axis=1), 0.0)
-    a, b = mesh.tri_edges[triangle[:-1]], mesh.tri_edges[triangle[1:]]
-    match = (a[:, :, None] == b[:, None, :]) & (triangle[:-1] != triangle[1:])[:, None, None] & kept[:, None, None]
-    crossing = np.flatnonzero(match.any(axis=(1, 2)))
-    if crossing.size == 0:
-        return np.zeros(0, np.int64), np.zeros(0), np.zeros(0)
-    edge = a[crossing, np.argmax(match[crossing].any(axis=2), axis=1)]
+    step = np.where((near[1:] & near[:-1])[:, None], on_skin[1:] - on_skin[:-1], 0.0)
+    arc = np.r_[0.0, np.cumsum(np.linalg.norm(step, axis=1))]
+    # Each sample stands for half of the steps on either side of it; its direction is theirs.
+    stretch = np.diff(np.r_[arc[0], (arc[1:] + arc[:-1]) / 2, arc[-1]])
+    direction = np.zeros_like(on_skin)
+    direction[:-1] += step
+    direction[1:] += step
+    normal = np.cross(*(mesh.points[mesh.triangles[triangle]][:, k] - mesh.points[mesh.triangles[triangle]][:, 0]
+                        for k in (1, 2)))
+    normal = normalize_rows(normal)
+    direction -= np.einsum("ij,ij->i", direction, normal)[:, None] * normal
+    keep = np.flatnonzero(near & (np.linalg.norm(direction, axis=1) > 0) & (stretch > 0))
+    edge = mesh.tri_edges[triangle[keep]].ravel()
     tail, head = mesh.points[mesh.edges[edge, 0]], mesh.points[mesh.edges[edge, 1]]
-    value = np.einsum("ij,ij->i", normalize_rows(step[crossing]), normalize_rows(head - tail))
-    # Arc length at each crossing (the middle of its step); each stands for half-way to its neighbours.
-    arc = np.r_[0.0, np.cumsum(step_length)]
-    at = (arc[crossing] + arc[crossing + 1]) / 2
-    bounds = np.r_[arc[0], (at[1:] + at[:-1]) / 2, arc[-1]]
-    return edge, value, np.diff(bounds)
+    value = np.einsum("ij,ij->i", np.repeat(normalize_rows(direction[keep]), 3, axis=0),
+                      normalize_rows(head - tail))
+    return edge, value, np.repeat(stretch[keep], 3)
+
+
+def with_combs(constraints: FieldConstraints, mesh: TriMesh, strokes, weight: float
+               ) -> tuple[FieldConstraints, CombProjection | None, list[str]]:
+    """The constraints with the comb strokes added, their projection, and a warning per stroke far
+    from the skin.
+
+    Parameters
+    ----------
+    strokes : objects with ``name`` and ``points`` ((k, 3) mesh-local), e.g. ``mesh.combs.CombStroke``.
+    weight : ``hairfield:combWeight``, per unit length of stroke.
+    """
+    if not strokes:
+        return constraints, None, []
+    projection = project_combs(mesh, [stroke.points for stroke in strokes], weight)
+    warnings = [f"comb stroke {stroke.name} lies up to {away:.3g} scene units from the skin, farther than "
+                f"a tenth of the mesh's size ({projection.far:.3g}); "
+                + ("it combs nothing" if not len(path) else "only its part nearer the skin combs")
+                for stroke, away, path in zip(strokes, projection.distance, projection.paths)
+                if away > projection.far]
+    combined = replace(constraints, comb_value=projection.edge_value, comb_weight=projection.edge_weight)
+    return combined, projection, warnings

@@ -31,12 +31,17 @@ class FieldConstraints:
         unit area; only edges with ``edge_weight > 0`` are constrained.
     edge_weight : (e,) float64. Weight W of each edge constraint, per unit length of constrained
         curve (same unit-area units), 0 = unconstrained. See :mod:`usd_hairfield.field.equation1`.
+    comb_value, comb_weight : (e,) float64 or None. What comb strokes ask of the edges they cross,
+        in the units of ``edge_value`` and ``edge_weight`` (:mod:`usd_hairfield.field.combs`); kept
+        apart from the authored edges so the guides draw each for what it is.
     """
 
     vertex: np.ndarray
     triangle: np.ndarray
     edge_value: np.ndarray
     edge_weight: np.ndarray
+    comb_value: np.ndarray | None = None
+    comb_weight: np.ndarray | None = None
 
     @classmethod
     def none(cls, n_points: int, n_triangles: int, n_edges: int) -> "FieldConstraints":
@@ -44,7 +49,19 @@ class FieldConstraints:
 
     @property
     def has_edges(self) -> bool:
-        return bool(np.any(self.edge_weight > 0))
+        return bool(np.any(self.solver_edges[1] > 0))
+
+    @property
+    def solver_edges(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(value, weight)`` per edge of the authored edges and the combs together: the weighted
+        least-squares combination of their penalties (Equation 1 sees one constraint per edge)."""
+        value, weight = np.asarray(self.edge_value, np.float64), np.asarray(self.edge_weight, np.float64)
+        if self.comb_weight is None:
+            return value, weight
+        total = weight + self.comb_weight
+        combined = np.divide(weight * value + self.comb_weight * self.comb_value, total,
+                             out=np.zeros_like(total), where=total > 0)
+        return combined, total
 
 
 def triangle_constraints(mesh: TriMesh, face_values: np.ndarray) -> np.ndarray:
@@ -117,14 +134,17 @@ def check_constraints(mesh: TriMesh, constraints: FieldConstraints) -> None:
     """Raise :class:`ConstraintError` when a constraint array has the wrong size or is not finite."""
     expected = {"vertex": mesh.n_points, "triangle": len(mesh.triangles),
                 "edge_value": mesh.n_edges, "edge_weight": mesh.n_edges}
+    if constraints.comb_weight is not None:
+        expected.update(comb_value=mesh.n_edges, comb_weight=mesh.n_edges)
     for name, size in expected.items():
         values = np.asarray(getattr(constraints, name))
         if values.shape != (size,):
             raise ConstraintError(f"field constraint '{name}' has shape {values.shape}, expected ({size},)")
         if not np.isfinite(values).all():
             raise ConstraintError(f"field constraint '{name}' has non-finite values")
-    if (np.asarray(constraints.edge_weight) < 0).any():
-        raise ConstraintError("field constraint 'edge_weight' has negative weights")
+    for name in ("edge_weight", "comb_weight"):
+        if name in expected and (np.asarray(getattr(constraints, name)) < 0).any():
+            raise ConstraintError(f"field constraint '{name}' has negative weights")
 
 
 def unconstrained_components(mesh: TriMesh, constraints: FieldConstraints) -> tuple[int, ...]:
@@ -132,7 +152,8 @@ def unconstrained_components(mesh: TriMesh, constraints: FieldConstraints) -> tu
     k = mesh.n_components
     active = np.bincount(mesh.vertex_component, weights=np.abs(constraints.vertex), minlength=k)
     active += np.bincount(mesh.triangle_component, weights=np.abs(constraints.triangle), minlength=k)
-    pull = np.abs(constraints.edge_weight * constraints.edge_value)
+    value, weight = constraints.solver_edges
+    pull = np.abs(weight * value)
     active += np.bincount(mesh.vertex_component[mesh.edges[:, 0]], weights=pull, minlength=k)
     has_triangles = np.bincount(mesh.triangle_component, minlength=k) > 0
     return tuple(int(i) for i in np.flatnonzero(has_triangles & (active == 0)))

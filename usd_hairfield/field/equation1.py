@@ -74,8 +74,9 @@ def edge_penalty(mesh: TriMesh, constraints: FieldConstraints) -> tuple[np.ndarr
     p = mesh.points[mesh.edges]
     # A collapsed edge keeps a finite weight: it can only pin its own (zero-length) 1-form value.
     length = np.maximum(np.linalg.norm(p[:, 1] - p[:, 0], axis=1), 1e-9 * reference)
-    weight = np.asarray(constraints.edge_weight, dtype=np.float64) / (reference * length)
-    target = np.asarray(constraints.edge_value, dtype=np.float64) * length / reference
+    value, weight = constraints.solver_edges   # the authored edges and the combs (field.combs)
+    weight = weight / (reference * length)
+    target = value * length / reference
     return weight, target
 
 

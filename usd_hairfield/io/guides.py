@@ -3,7 +3,8 @@
 usdview shows them with "Display Guide"; they never render (``purpose = "guide"``). Arrows are
 coloured by field strength (blue weak → red strong); constraint sites are marked: sources green,
 sinks magenta (a star at the point), edge constraints yellow (the edge, with an arrow head in the
-constrained direction), vortices cyan (a loop around the face's centre, turning its way).
+constrained direction), vortices cyan (a loop around the face's centre, turning its way), comb
+strokes orange (their path on the skin, with an arrow head at the end they comb towards).
 """
 
 from __future__ import annotations
@@ -21,8 +22,8 @@ from .curves import set_curve_points
 #: At most this many field arrows per mesh (a subsample of the vertices beyond it).
 MAX_ARROWS = 20000
 WEAK, STRONG = np.array([0.15, 0.35, 1.0]), np.array([1.0, 0.2, 0.1])
-SOURCE, SINK, EDGE, VORTEX = (np.array(c) for c in ((0.1, 0.9, 0.2), (0.9, 0.1, 0.9), (1.0, 0.9, 0.1),
-                                                    (0.1, 0.9, 0.9)))
+SOURCE, SINK, EDGE, VORTEX, COMB = (np.array(c) for c in ((0.1, 0.9, 0.2), (0.9, 0.1, 0.9), (1.0, 0.9, 0.1),
+                                                          (0.1, 0.9, 0.9), (1.0, 0.45, 0.05)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,8 +37,9 @@ class Guides:
 
 
 def field_guides(mesh: TriMesh, vertex_vectors: np.ndarray, vertex_normals: np.ndarray,
-                 constraints: FieldConstraints | None = None) -> Guides:
-    """Arrows at (up to :data:`MAX_ARROWS`) mesh points and markers at the constraint sites."""
+                 constraints: FieldConstraints | None = None, comb_paths=()) -> Guides:
+    """Arrows at (up to :data:`MAX_ARROWS`) mesh points, markers at the constraint sites and the
+    comb strokes' ``comb_paths`` ((k, 3) polylines on the skin)."""
     edge_lengths = np.linalg.norm(mesh.points[mesh.edges[:, 1]] - mesh.points[mesh.edges[:, 0]], axis=1)
     size = 0.6 * float(np.median(edge_lengths))
     used = np.unique(mesh.triangles)
@@ -52,6 +54,7 @@ def field_guides(mesh: TriMesh, vertex_vectors: np.ndarray, vertex_normals: np.n
                      (1.0 - strength) * WEAK + strength * STRONG)]
     if constraints is not None:
         parts += _markers(mesh, vertex_normals, constraints, size)
+    parts += [_stroke(path, mesh, vertex_normals, size) for path in comb_paths if len(path) >= 2]
     points, counts, colors = (np.concatenate(p) for p in zip(*parts))
     return Guides(points, counts, colors, 0.05 * size)
 
@@ -63,6 +66,18 @@ def _arrows(origins, vectors, normals, colors):
     back = tips - 0.35 * vectors
     points = np.stack([origins, tips, back + side, tips, back - side], axis=1).reshape(-1, 3)
     return points, np.full(len(origins), 5), colors
+
+
+def _stroke(path: np.ndarray, mesh: TriMesh, vertex_normals: np.ndarray, size: float):
+    """A comb stroke: its path on the skin, then an arrow head at its end (the way it combs)."""
+    end = path[-1]
+    step = end - path[:-1]
+    before = np.flatnonzero(np.linalg.norm(step, axis=1) >= 0.5 * size)
+    vector = normalize_rows(step[before[-1] if before.size else 0][None])[0] * 0.7 * size
+    normal = vertex_normals[np.argmin(np.linalg.norm(mesh.points - end, axis=1))]
+    side = 0.4 * np.cross(normal, vector)
+    head = np.array([end - vector + side, end, end - vector - side])
+    return np.concatenate([path, head]), np.array([len(path), 3]), np.tile(COMB, (2, 1))
 
 
 def _markers(mesh: TriMesh, vertex_normals: np.ndarray, constraints: FieldConstraints,

@@ -57,6 +57,7 @@ class MeshHair:
     chunks : ``(curves prim name, groom.Coat)`` in the order of :func:`chunk_ranges`; grown lazily,
         so that only one chunk is in memory at a time.
     direction_map : bake the mesh's direction map so, or None for none.
+    comb_paths : the comb strokes laid on the skin, (k, 3) polylines (drawn by the guides).
     """
 
     source: MeshInput
@@ -64,6 +65,7 @@ class MeshHair:
     tangent_field: TangentField | None
     chunks: Iterable
     direction_map: DirectionMapRequest | None = None
+    comb_paths: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -108,7 +110,7 @@ def author_hair(stage: Usd.Stage, hair: MeshHair) -> AuthoredHair:
             hairs_per_type[type_name] = hairs_per_type.get(type_name, 0) + int(n)
     if hair.tangent_field is not None:
         guides = field_guides(source.mesh, hair.tangent_field.vertex_vectors,
-                              hair.tangent_field.vertex_normals, hair.constraints)
+                              hair.tangent_field.vertex_normals, hair.constraints, hair.comb_paths)
         define_guides(stage, str(xform_path.AppendChild(tokens.GUIDES)), guides)
     prim.CreateRelationship(tokens.OUTPUT, custom=False).SetTargets([xform_path])
     authored = AuthoredHair(str(xform_path), hairs_per_type)

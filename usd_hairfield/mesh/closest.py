@@ -50,7 +50,11 @@ def closest_on_triangles(p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndar
 
 
 def nearest_on_mesh(mesh: TriMesh, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The closest skin point of every query, searched over every triangle (in blocks of queries).
+    """The closest skin point of every query, over every triangle (exact; in blocks of queries).
+
+    Each triangle's bounding sphere about its centroid bounds its distance from below, and the
+    nearest centroid (a point of its triangle) bounds the answer from above: only the triangles
+    whose lower bound is below that are measured exactly, a few per query on a fine mesh.
 
     Parameters
     ----------
@@ -63,15 +67,24 @@ def nearest_on_mesh(mesh: TriMesh, queries: np.ndarray) -> tuple[np.ndarray, np.
     """
     queries = np.asarray(queries, dtype=np.float64).reshape(-1, 3)
     corners = mesh.points[mesh.triangles]
+    centroid = corners.mean(axis=1)
+    radius = np.linalg.norm(corners - centroid[:, None], axis=2).max(axis=1)
     block = max(1, PAIRS_PER_BLOCK // max(len(corners), 1))
     triangle = np.zeros(len(queries), dtype=np.int64)
     closest = np.zeros((len(queries), 3))
     for start in range(0, len(queries), block):
-        q = queries[start:start + block, None, :]
-        points = closest_on_triangles(q, corners[None, :, 0], corners[None, :, 1], corners[None, :, 2])
-        best = np.argmin(np.einsum("qtk,qtk->qt", points - q, points - q), axis=1)
-        triangle[start:start + block] = best
-        closest[start:start + block] = points[np.arange(len(best)), best]
+        q = queries[start:start + block]
+        to_centroid = np.sqrt(np.maximum((q ** 2).sum(1)[:, None] + (centroid ** 2).sum(1)[None]
+                                         - 2.0 * q @ centroid.T, 0.0))
+        bound = to_centroid.min(axis=1) * (1 + 1e-9) + 1e-12
+        row, candidate = np.nonzero(to_centroid - radius[None] <= bound[:, None])   # sorted by row
+        points = closest_on_triangles(q[row], *(corners[candidate, k] for k in range(3)))
+        distance = np.einsum("pk,pk->p", points - q[row], points - q[row])
+        first = np.flatnonzero(np.r_[True, row[1:] != row[:-1]])
+        order = np.lexsort((distance, row))          # by query, nearest first
+        best = order[first]
+        triangle[start:start + len(q)] = candidate[best]
+        closest[start:start + len(q)] = points[best]
     return triangle, closest
 
 

@@ -16,10 +16,12 @@ from pxr import Gf, Usd, UsdGeom
 from ..errors import HairFieldError
 from ..field import FieldConstraints, TangentField, solve_field
 from ..field.balance import imbalance_messages
+from ..field.combs import CombProjection, with_combs
 from ..field.constraints import authored_constraints
 from ..groom.coat import CoatPlan, plan_coat
 from ..groom.request import CoatRequest, coat_request
 from ..io.density_map import painted_density_scale
+from ..mesh.combs import read_combs
 from ..mesh.geometry import normalize_rows
 from ..mesh.read import MeshInput, find_groomed_meshes, read_mesh_input
 from ..schema import tokens
@@ -36,6 +38,8 @@ class MeshJob:
     """One mesh read from the stage: everything its field and coat are computed from (picklable).
 
     ``down`` is −upAxis in the mesh's local space, (3,) float64: the field's fallback direction.
+    ``constraints`` hold the comb strokes too, laid on the skin as ``combs`` (None without strokes);
+    ``warnings`` are the reading's (strokes far from the skin).
     """
 
     prim_path: str
@@ -43,6 +47,8 @@ class MeshJob:
     constraints: FieldConstraints
     down: np.ndarray
     request: CoatRequest
+    combs: CombProjection | None = None
+    warnings: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -79,13 +85,18 @@ def read_job(prim: Usd.Prim, opts: ProcessOptions) -> MeshJob:
                            density_scale=painted_density_scale(source))
     if opts.count is not None:
         request = replace(request, count=opts.count)
-    constraints = authored_constraints(source)
-    return MeshJob(str(prim.GetPath()), source, constraints, down, request)
+    try:
+        constraints, combs, warnings = with_combs(authored_constraints(source), source.mesh,
+                                                  read_combs(prim, time), source.params.comb_weight)
+    except HairFieldError as exc:
+        raise exc.located(prim=str(prim.GetPath()))
+    return MeshJob(str(prim.GetPath()), source, constraints, down, request, combs,
+                   tuple(f"{prim.GetPath()}: {message}" for message in warnings))
 
 
 def solve_job(job: MeshJob) -> SolvedMesh:
     """The field and the coat's plan of one mesh; errors name the mesh's prim."""
-    warnings: list[str] = []
+    warnings = list(job.warnings)
     try:
         tangent_field = (_solve_and_warn(job.source, job.constraints, job.down, warnings)
                          if job.request.method == "field" else None)

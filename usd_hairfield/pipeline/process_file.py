@@ -87,7 +87,7 @@ def _mesh_hair(job: MeshJob, mesh: SolvedMesh, opts: ProcessOptions, jobs: int, 
     bake = opts.bake_maps or job.source.params.bake_direction_map
     direction_map = DirectionMapRequest(hair_path.parent, opts.map_format, opts.make_tx) if bake else None
     return MeshHair(job.source, job.constraints, mesh.tangent_field, _advancing(coats, ranges, bar),
-                    direction_map)
+                    direction_map, job.combs.paths if job.combs else ())
 
 
 def _advancing(coats, ranges: list, bar: Progress):

@@ -186,6 +186,7 @@ FIELD_SETTINGS = {rule.key: rule for rule in (
     # numpy's SeedSequence, which the groom stage seeds from it, takes no negative seed.
     Rule(tokens.SEED, "seed", "int", low=0, high=INT32_MAX),
     _non_negative(tokens.EDGE_WEIGHT, "edge_weight"),
+    _non_negative(tokens.COMB_WEIGHT, "comb_weight"),
     # 0° would lay the first segment flat on the skin (no hair stands), beyond 90° it leans backwards.
     Rule(tokens.LIFT_ANGLE, "lift_angle", "float", low=0.0, high=90.0, low_open=True, unit="degrees"),
     _positive(tokens.LENGTH_SCALE, "length_scale"),

@@ -37,6 +37,9 @@ ROOT_PATTERN_TOKENS = (ROOT_PATTERN_BLUE_NOISE, ROOT_PATTERN_FOLLICLES)   # allo
 BAKE_DIRECTION_MAP = "hairfield:bakeDirectionMap"
 DIRECTION_MAP_RESOLUTION = "hairfield:directionMapResolution"
 OUTPUT = "hairfield:output"
+COMBS = "hairfield:combs"                                   # rel: BasisCurves strokes (SPEC §11)
+COMB_WEIGHT = "hairfield:combWeight"
+COMBS_SUFFIX = "_combs"                                     # authoring.add_comb's group beside the mesh
 DIRECTION_MAP = "hairfield:directionMap"
 DENSITY_MAP = "hairfield:densityMap"
 

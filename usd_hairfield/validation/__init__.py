@@ -65,6 +65,10 @@ CHECKS = {
         "The mesh, and each of its connected components, carries at least one constraint; where "
         "none does, the field falls back to the stage's down direction along the surface (a "
         "warning)."),
+    "Combs": (True,
+        f"Every target of {tokens.COMBS} is a BasisCurves stroke or a prim holding them, each stroke "
+        f"with at least two finite points; a stroke farther from the skin than a tenth of the mesh's "
+        f"size is a warning (only its part near the skin combs)."),
     "Balance": (True,
         "On every closed piece of the mesh the sources and sinks balance, and so do the vortices; "
         "where they do not, the field spreads the excess over the whole piece (a warning)."),

@@ -15,11 +15,13 @@ from pxr import Usd, UsdGeom
 
 from ..errors import BudgetError, HairFieldError
 from ..field.balance import imbalance_messages
+from ..field.combs import with_combs
 from ..field.constraints import authored_constraints
 from ..groom.budget import check_budget, estimate_hairs
 from ..groom.presets import resolve_types
 from ..groom.request import CoatRequest, check_request, coat_request
 from ..io.density_map import painted_density_scale
+from ..mesh.combs import read_combs
 from ..mesh.primvars import PrimvarReader
 from ..mesh.read import (read_hair_types, read_mesh_input, read_params, read_regions, read_rest_pose,
                          read_setting)
@@ -178,7 +180,12 @@ def coverage(prim: Usd.Prim):
     source = _mesh_input(prim)
     if source is None:
         return []
-    if not source.has_constraints:
+    try:
+        strokes = read_combs(prim, read_rest_pose(prim, problems=[]).time)
+    except HairFieldError:
+        strokes = ()   # the Combs validator reports why
+    combed = with_combs(authored_constraints(source), source.mesh, strokes, 1.0)[1]
+    if not source.has_constraints and combed is None:
         return [(WARNING, "the mesh has no constraints: the field falls back to the stage's "
                           "down direction along the surface")]
     mesh = source.mesh
@@ -187,6 +194,8 @@ def coverage(prim: Usd.Prim):
     faces = np.flatnonzero(source.face_constraint)
     constrained[mesh.triangle_component[np.isin(mesh.tri_face, faces)]] = True
     constrained[mesh.vertex_component[mesh.face_vertex_indices[source.edge_constraint != 0]]] = True
+    if combed is not None:
+        constrained[mesh.vertex_component[mesh.edges[combed.edge_weight > 0, 0]]] = True
     used = np.zeros(mesh.n_components, dtype=bool)
     used[mesh.triangle_component] = True
     free = np.flatnonzero(used & ~constrained)
@@ -195,6 +204,19 @@ def coverage(prim: Usd.Prim):
     first_point = int(np.argmax(mesh.vertex_component == free[0]))
     return [(WARNING, f"{free.size} of {int(used.sum())} connected components have no constraint "
                       f"(first: the one with point {first_point}); they get the fallback direction")]
+
+
+def combs(prim: Usd.Prim):
+    """``usdHairField:Combs`` (its rule: ``CHECKS['Combs']`` in the package)."""
+    problems = []
+    pose = read_rest_pose(prim, problems=[])
+    strokes = read_combs(prim, pose.time, problems=problems)
+    found = _errors(problems, prim)
+    source = _mesh_input(prim)
+    if strokes and source is not None:
+        _, _, far = with_combs(authored_constraints(source), source.mesh, strokes, source.params.comb_weight)
+        found += [(WARNING, message) for message in far]
+    return found
 
 
 def balance(prim: Usd.Prim):
