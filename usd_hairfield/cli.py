@@ -70,7 +70,12 @@ def build_parser() -> argparse.ArgumentParser:
     preview.add_argument("--size", type=_size, default=(800, 600), metavar="WxH")
     preview.add_argument("--frame", type=float, metavar="TIME")
     preview.add_argument("--guides", action="store_true",
-                         help="draw the field's guide arrows instead of the hair")
+                         help="draw the field's guide arrows instead of the hair (--color-by applies)")
+    preview.add_argument("--azimuth", type=float, metavar="DEG",
+                         help="view from this many degrees about the up axis (0 = front; default 40)")
+    preview.add_argument("--elevation", type=float, metavar="DEG",
+                         help="view from this many degrees above the horizon, -90..90 (default 25)")
+    preview.add_argument("--camera", metavar="PRIM", help="look through this UsdGeom.Camera instead")
     preview.add_argument("--quiet", "-q", action="store_true")
 
     commands.add_parser("plugin-path", help="print the folder for PXR_PLUGINPATH_NAME")
@@ -110,6 +115,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--count must be 0 (density x area) or more")
     if getattr(args, "max_hairs", None) is not None and args.max_hairs < 1:
         parser.error("--max-hairs must be 1 or more")
+    if getattr(args, "camera", None) and (args.azimuth is not None or args.elevation is not None):
+        parser.error("--camera looks through a USD camera; it takes no --azimuth or --elevation")
     args.quiet = args.quiet_before or getattr(args, "quiet", False)
     _configure_logging(quiet=args.quiet, debug=args.debug)
     from .errors import HairFieldError
@@ -165,7 +172,8 @@ def _preview(args) -> int:
 
     width, height = args.size
     path = render_preview(args.input, args.output, color_by=args.color_by, width=width, height=height,
-                          frame=args.frame, guides=args.guides)
+                          frame=args.frame, guides=args.guides, azimuth=args.azimuth,
+                          elevation=args.elevation, camera=args.camera)
     logging.getLogger("usd_hairfield").info("wrote %s", path)
     return EXIT_OK
 

@@ -118,7 +118,10 @@ def _curve_polylines(prim: Usd.Prim, world: np.ndarray, time: Usd.TimeCode, colo
         ends = np.cumsum(counts)
         has_points = counts > 0
         direction = np.zeros((len(counts), 3))
-        direction[has_points] = world[ends[has_points] - 1] - world[ends[has_points] - counts[has_points]]
+        first = ends[has_points] - counts[has_points]
+        # A guide arrow's way is its first segment (tail → tip; it ends on a barb), a hair's root → tip.
+        last = first + 1 if UsdGeom.Imageable(prim).ComputePurpose() == UsdGeom.Tokens.guide else ends[has_points] - 1
+        direction[has_points] = world[last] - world[first]
         length = np.linalg.norm(direction, axis=1, keepdims=True)
         unit = np.divide(direction, length, out=np.zeros_like(direction), where=length > 0)
         color = 0.5 + 0.5 * unit

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .camera import frame_camera, project
+from .camera import project
 from .raster import rasterise_curves, rasterise_triangles
 from .scene import Scene
 
@@ -15,17 +15,18 @@ _AMBIENT = 0.18
 _ROOT_SHADE = 0.6  # hair brightness at the root (1 at the tip): separates overlapping hairs
 
 
-def shade_scene(scene: Scene, width: int, height: int, up_axis: str) -> np.ndarray:
-    """Frame, rasterise and light ``scene``: its (height, width, 3) linear-RGB picture.
+def shade_scene(scene: Scene, width: int, height: int, view) -> np.ndarray:
+    """Rasterise and light ``scene`` seen through ``view``: its (height, width, 3) linear-RGB picture.
 
     Parameters
     ----------
     scene : the world-space triangles and curves (:func:`.scene.collect_scene`).
     width, height : picture size, pixels.
-    up_axis : the stage's up axis token, pointing up in the picture.
+    view : ``(rotation, eye, focal)`` of :func:`.camera.frame_camera` or :func:`.camera.usd_camera`.
+        Triangles with a corner behind the eye are left out.
     """
     every_point = np.concatenate([scene.triangle_points.reshape(-1, 3), scene.curve_points])
-    rotation, eye, focal = frame_camera(every_point, up_axis, width, height)
+    rotation, eye, focal = view
     extent = np.linalg.norm(every_point.max(axis=0) - every_point.min(axis=0))
     near = 1e-6 * max(extent, 1e-9)
 
@@ -34,11 +35,13 @@ def shade_scene(scene: Scene, width: int, height: int, up_axis: str) -> np.ndarr
     picture = np.broadcast_to(top + (bottom - top) * rows, (height, width, 3)).reshape(-1, 3).copy()
 
     surface_depth = np.full(width * height, np.inf)
-    if len(scene.triangle_points):
-        screen = project(scene.triangle_points, rotation, eye, focal, width, height, near)
+    in_front = np.einsum("tkj,j->tk", scene.triangle_points - eye, rotation[2]).min(axis=1, initial=np.inf) > near
+    if in_front.any():
+        kept = np.flatnonzero(in_front)
+        screen = project(scene.triangle_points[kept], rotation, eye, focal, width, height, near)
         surface_depth, triangle, weights = rasterise_triangles(screen, width, height)
         hit = np.flatnonzero(triangle >= 0)
-        t = triangle[hit]
+        t = kept[triangle[hit]]
         normal = np.einsum("pk,pkj->pj", weights[hit], scene.triangle_normals[t])
         normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-12)
         position = np.einsum("pk,pkj->pj", weights[hit], scene.triangle_points[t])
