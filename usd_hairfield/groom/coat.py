@@ -17,7 +17,7 @@ from ..errors import InputError
 from ..mesh.geometry import normalize_rows, project_to_tangent, row_norms, vertex_normals
 from ..mesh.topology import TriMesh
 from ..schema import tokens
-from .budget import check_budget, estimate_hairs
+from .budget import capped_hairs, check_budget, estimate_hairs
 from .density import density_field
 from .follicles import follicle_roots
 from .presets import HairType, resolve_types, straight_type
@@ -56,6 +56,7 @@ class CoatPlan:
     salt : seeds the per-hair random numbers of the shapes.
     smooth_normals : (n, 3) vertex normals, for ``method="wind"`` (no field there).
     proxy_index : (k,) sorted int64 indices of the viewport proxy's hairs, None for no proxy.
+    asked_hairs : the hairs the request asked for before ``max_hairs`` capped them.
     """
 
     request: CoatRequest
@@ -68,6 +69,7 @@ class CoatPlan:
     salt: int
     smooth_normals: np.ndarray | None = None
     proxy_index: np.ndarray | None = None
+    asked_hairs: int = 0
 
     @property
     def n_hairs(self) -> int:
@@ -126,7 +128,7 @@ def plan_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -
     ConstraintError
         Bad density primvar, region or hair type values.
     BudgetError
-        The coat would exceed ``request.max_hairs`` or ``request.memory_budget``.
+        The coat (after the ``request.max_hairs`` cap) would exceed ``request.memory_budget``.
     """
     check_request(request)
     if request.method == "field" and field is None:
@@ -134,7 +136,8 @@ def plan_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -
     types = resolve_types(request.preset, request.hair_types)
     if request.method == "wind":
         types = (straight_type(types),)
-    n = estimate_hairs(mesh, request)
+    asked = estimate_hairs(mesh, request)
+    n = capped_hairs(asked, request)
     check_budget(n, request, types)
 
     # spawn(5)'s first four children are spawn(4)'s: the proxy's seed leaves the coat as it was.
@@ -159,7 +162,7 @@ def plan_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -
     normals = vertex_normals(mesh) if request.method == "wind" else None
     proxy = (proxy_subset(density, tri, bary, request.proxy_hairs, np.random.default_rng(proxy_seed))
              if request.proxy_hairs > 0 else None)
-    return CoatPlan(request, types, tri, bary, type_id, region_id, region_area, salt, normals, proxy)
+    return CoatPlan(request, types, tri, bary, type_id, region_id, region_area, salt, normals, proxy, asked)
 
 
 def allocate_types(types: tuple[HairType, ...], region_id: np.ndarray, region_names: tuple[str, ...],

@@ -81,7 +81,7 @@ class CoatRequest:
     root_pattern : ``blueNoise`` or ``follicles`` (reaction–diffusion spacing in developmental
         waves, :mod:`.follicles`); the wind control always has white-noise roots.
     proxy_hairs : hairs in the viewport proxy, at most (0 = no proxy; all of them for a smaller coat).
-    max_hairs : refuse coats with more hairs than this (``--max-hairs``), None = no limit.
+    max_hairs : cap coats at this many hairs (``--max-hairs``: the density scaled down), None = no cap.
     memory_budget : refuse coats whose estimated memory exceeds this many bytes.
     """
 

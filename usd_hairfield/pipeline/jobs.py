@@ -7,7 +7,7 @@ worker process.
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -15,10 +15,13 @@ from pxr import Gf, Usd, UsdGeom
 
 from ..errors import HairFieldError
 from ..field import FieldConstraints, TangentField, solve_field
-from ..field.constraints import field_constraints
+from ..field.balance import imbalance_messages
+from ..field.combs import CombProjection, with_combs
+from ..field.constraints import authored_constraints
 from ..groom.coat import CoatPlan, plan_coat
 from ..groom.request import CoatRequest, coat_request
 from ..io.density_map import painted_density_scale
+from ..mesh.combs import read_combs
 from ..mesh.geometry import normalize_rows
 from ..mesh.read import MeshInput, find_groomed_meshes, read_mesh_input
 from ..schema import tokens
@@ -35,6 +38,8 @@ class MeshJob:
     """One mesh read from the stage: everything its field and coat are computed from (picklable).
 
     ``down`` is −upAxis in the mesh's local space, (3,) float64: the field's fallback direction.
+    ``constraints`` hold the comb strokes too, laid on the skin as ``combs`` (None without strokes);
+    ``warnings`` are the reading's (strokes far from the skin).
     """
 
     prim_path: str
@@ -42,6 +47,8 @@ class MeshJob:
     constraints: FieldConstraints
     down: np.ndarray
     request: CoatRequest
+    combs: CombProjection | None = None
+    warnings: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -76,20 +83,29 @@ def read_job(prim: Usd.Prim, opts: ProcessOptions) -> MeshJob:
     wind = down if opts.wind_direction is None else to_mesh_local(prim, opts.wind_direction, time)
     request = coat_request(source, method=opts.method, max_hairs=opts.max_hairs, wind_direction=wind,
                            density_scale=painted_density_scale(source))
-    constraints = field_constraints(source.mesh, source.vertex_constraint, source.face_constraint,
-                                    source.edge_constraint, source.edge_weight)
-    return MeshJob(str(prim.GetPath()), source, constraints, down, request)
+    if opts.count is not None:
+        request = replace(request, count=opts.count)
+    try:
+        constraints, combs, warnings = with_combs(authored_constraints(source), source.mesh,
+                                                  read_combs(prim, time), source.params.comb_weight)
+    except HairFieldError as exc:
+        raise exc.located(prim=str(prim.GetPath()))
+    return MeshJob(str(prim.GetPath()), source, constraints, down, request, combs,
+                   tuple(f"{prim.GetPath()}: {message}" for message in warnings))
 
 
 def solve_job(job: MeshJob) -> SolvedMesh:
     """The field and the coat's plan of one mesh; errors name the mesh's prim."""
-    warnings: list[str] = []
+    warnings = list(job.warnings)
     try:
         tangent_field = (_solve_and_warn(job.source, job.constraints, job.down, warnings)
                          if job.request.method == "field" else None)
         plan = plan_coat(job.source.mesh, tangent_field, job.request)
     except HairFieldError as exc:
         raise exc.located(prim=job.prim_path)
+    if plan.asked_hairs > plan.n_hairs:
+        warnings.append(f"{job.prim_path}: {plan.asked_hairs:,} hairs capped at {plan.n_hairs:,} "
+                        f"(--max-hairs): the density is scaled down by {plan.n_hairs / plan.asked_hairs:.3g}")
     return SolvedMesh(tangent_field, plan, tuple(warnings))
 
 
@@ -108,6 +124,7 @@ def _solve_and_warn(source: MeshInput, constraints: FieldConstraints, down: np.n
                        f"pieces have no constraints (pieces {_pieces(mesh, unconstrained)}); their hair is "
                        f"combed downwards (-{source.up_axis}, projected onto the skin)")
         warnings.append(message)
+    warnings.extend(f"{source.prim_path}: {message}" for message in imbalance_messages(mesh, constraints))
     return tangent_field
 
 
