@@ -83,7 +83,7 @@ class CoatRequest:
     gravity : 0…1, how far long hair is pulled towards ``down`` (SPEC §9).
     down : mesh-local unit direction of world −upAxis.
     proxy_hairs : hairs in the viewport proxy, at most (0 = no proxy; all of them for a smaller coat).
-    max_hairs : refuse coats with more hairs than this (``--max-hairs``), None = no limit.
+    max_hairs : cap coats at this many hairs (``--max-hairs``: the density scaled down), None = no cap.
     memory_budget : refuse coats whose estimated memory exceeds this many bytes.
     """
 

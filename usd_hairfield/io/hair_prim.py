@@ -68,6 +68,7 @@ class MeshHair:
         so that only one chunk is in memory at a time.
     direction_map : bake the mesh's direction map so, or None for none.
     proxy : the viewport proxy (a ``groom.Coat`` of some of the same hairs, widths scaled), or None.
+    comb_paths : the comb strokes laid on the skin, (k, 3) polylines (drawn by the guides).
     """
 
     source: MeshInput
@@ -76,6 +77,7 @@ class MeshHair:
     chunks: Iterable
     direction_map: DirectionMapRequest | None = None
     proxy: object | None = None
+    comb_paths: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -125,7 +127,7 @@ def author_hair(stage: Usd.Stage, hair: MeshHair, motion: CurvesMotion) -> Autho
         _hair_curves(prim, proxy_path, hair.proxy, source, motion).CreatePurposeAttr(UsdGeom.Tokens.proxy)
     if hair.tangent_field is not None:
         guides = field_guides(source.mesh, hair.tangent_field.vertex_vectors,
-                              hair.tangent_field.vertex_normals, hair.constraints)
+                              hair.tangent_field.vertex_normals, hair.constraints, hair.comb_paths)
         define_guides(stage, str(xform_path.AppendChild(tokens.GUIDES)), guides)
     prim.CreateRelationship(tokens.OUTPUT, custom=False).SetTargets([xform_path])
     authored = AuthoredHair(str(xform_path), hairs_per_type)

@@ -39,6 +39,9 @@ PROXY_HAIRS = "hairfield:proxyHairs"
 BAKE_DIRECTION_MAP = "hairfield:bakeDirectionMap"
 DIRECTION_MAP_RESOLUTION = "hairfield:directionMapResolution"
 OUTPUT = "hairfield:output"
+COMBS = "hairfield:combs"                                   # rel: BasisCurves strokes (SPEC §11)
+COMB_WEIGHT = "hairfield:combWeight"
+COMBS_SUFFIX = "_combs"                                     # authoring.add_comb's group beside the mesh
 DIRECTION_MAP = "hairfield:directionMap"
 DENSITY_MAP = "hairfield:densityMap"
 
