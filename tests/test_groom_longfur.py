@@ -123,28 +123,54 @@ def _winding(points, mesh):
     return np.concatenate(out)
 
 
-def test_long_haired_mouse_lies_outside_its_body(tmp_path):
+def _mouse_hair(tmp_path, length_scale):
     from pxr import Usd
 
     import usd_hairfield
     from usd_hairfield import authoring
     from usd_hairfield.mesh.read import read_mesh_input
 
-    source = tmp_path / "mouse.usda"
+    source = tmp_path / f"mouse{len(list(tmp_path.iterdir()))}" / "mouse.usda"
+    source.parent.mkdir()
     shutil.copy(EXAMPLES / source.name.replace("mouse", "kappa3_mouse"), source)
     stage = Usd.Stage.Open(str(source))
     body = stage.GetPrimAtPath("/Mouse/Body")
-    authoring.apply_hair_field(body, length_scale=5.0, count=20000)
+    authoring.apply_hair_field(body, length_scale=length_scale, count=20000)
     stage.Save()
     result = usd_hairfield.process(source)
     hair = Usd.Stage.Open(str(result.hair_layer))
     curves = hair.GetPrimAtPath("/Mouse/Body_hair/curves")
     points = np.asarray(curves.GetAttribute("points").Get(), dtype=np.float64)
     counts = np.asarray(curves.GetAttribute("curveVertexCounts").Get())
+    widths = np.asarray(curves.GetAttribute("widths").Get(), dtype=np.float64)
+    return read_mesh_input(body).mesh, points, counts, widths
+
+
+def test_long_haired_mouse_lies_outside_its_body(tmp_path, monkeypatch):
+    from usd_hairfield.groom import streamlines
+    from usd_hairfield.mesh.closest import nearest_on_mesh
+
+    mesh, points, counts, widths = _mouse_hair(tmp_path, 5.0)
     roots = np.cumsum(counts) - counts
     free = np.setdiff1d(np.arange(len(points)), roots)       # roots lie on the skin itself
     sample = np.random.default_rng(0).choice(free, 6000, replace=False)
-    inside = _winding(points[sample], read_mesh_input(body).mesh) > 0.5
-    # Straight hairs put 11 % of these points inside; the ears' streamlines still pass through the
-    # head in places (the walk keeps to the ear's skin): under 2 %.
-    assert inside.mean() < 0.02
+    inside = sample[_winding(points[sample], mesh) > 0.5]
+    # Straight hairs put 11 % of these points inside, the streamlines before the last pass 1.1 %
+    # (the ears' hairs passed through the head): none now, but for points within their radius of
+    # a face (a winding number that close to the skin is the faces' rounding).
+    _, closest = nearest_on_mesh(mesh, points[inside])
+    assert np.all(np.linalg.norm(points[inside] - closest, axis=1) <= 0.5 * widths[inside] + 1e-6)
+    # each hair as long as drawn: the pass turns segments, keeping their length (hair by hair
+    # against the same coat without it)
+    monkeypatch.setattr(streamlines, "keep_outside", lambda grid, lines, clearance: lines)
+    monkeypatch.setattr(streamlines, "keep_runs_outside", lambda *args: None)
+    _, drawn, drawn_counts, _ = _mouse_hair(tmp_path, 5.0)
+    np.testing.assert_array_equal(drawn_counts, counts)
+    assert (_winding(drawn[sample], mesh) > 0.5).mean() > 0.005          # the pass had work to do
+    np.testing.assert_allclose(_lengths(points, roots), _lengths(drawn, roots), rtol=0.03)
+
+
+def _lengths(points, roots):
+    segment = np.r_[np.linalg.norm(np.diff(points, axis=0), axis=1), 0.0]
+    segment[roots[1:] - 1] = 0.0                               # no segment between two hairs
+    return np.add.reduceat(segment, roots)

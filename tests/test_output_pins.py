@@ -33,7 +33,7 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "paper"
 PINNED_HAIR_LAYERS = {
     "kappa0_plane": "d66a8880929ba0bb529f9c3b74e9ab623153b4fb70bb744872b6dd26f517294f",
     "kappa1_icosphere": "9faa779f2e0d2bf9bb817fdfa0cf8af02d14e02788f437ce39a8b5e92e5cd9a3",
-    "kappa2_sphere": "09add1b52fc3e145ac57490813bc55482987ccf248a6f5afb2002785f5be7133",
+    "kappa2_sphere": "a6106e30adee15c96dab37f434e6ecb64295cd909ca3303ea0fb71fcec3fef60",
     "kappa3_mouse": "a69132e45b1ff3e4e26d22a8e82439cd8686950541cde320a63cf88bf66d0935",
     "regions_maps_guides": "0c40102fa9e5d29e2b2844181a5cab7d159cab178a295691aaf2937fa69aa16a",
 }

@@ -26,9 +26,10 @@ from .request import CoatRequest, check_request
 from .roots import blue_noise_roots, white_noise_roots
 from .sampling import allocate
 from .reach import face_lean, reach_table
-from .shapes import LAID_SEGMENTS, SIZE_CUT, TypeTable, grow_shapes
+from .clearance import face_grid
+from .shapes import LAID_SEGMENTS, PIECE_JITTER, SIZE_CUT, TypeTable, grow_shapes
 from .skin import skin_walk
-from .streamlines import Skin, walk_moves
+from .streamlines import Skin, checked_length, walk_moves
 
 
 class FieldSampler(Protocol):
@@ -244,9 +245,14 @@ def skin_of(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, tri: np.ndarray,
     reach = float(np.max((table.length_mean + SIZE_CUT * table.length_std_dev)[present], initial=0.0))
     rise = lift - 0.5 * float(np.max(np.minimum(table.droop, lift)[present], initial=0.0))
     down = normalize_rows(np.asarray(plan.request.down, dtype=np.float64)[None])[0]
+    # The last pass's cells hold a streamline's longest segment (its pieces' jitter at the extremes)
+    # and the thickest hair's radius.
+    radius = 0.5 * float(np.max((table.diameter_mean + SIZE_CUT * table.diameter_std_dev)[present], initial=0.0))
+    longest = reach * (1.0 + PIECE_JITTER) / (1.0 - PIECE_JITTER) / LAID_SEGMENTS
     return Skin(mesh, field, tri, bary, root, direction, normal, reach_table(mesh, reach, rise), down,
                 float(plan.request.gravity), walk_moves(mesh, reach / LAID_SEGMENTS),
-                face_lean(mesh, field, skin_walk(mesh).face_normal))
+                face_lean(mesh, field, skin_walk(mesh).face_normal), face_grid(mesh, longest + radius),
+                checked_length(mesh))
 
 
 def grow_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -> Coat:

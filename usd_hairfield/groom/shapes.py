@@ -174,6 +174,12 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
     root32, direction32, normal32 = (np.asarray(a[drawn], dtype=np.float32) for a in (root, direction, normal))
     _drawn(root32, direction32, normal32, type_id[drawn], hair[drawn], salt, table,
            lift, length[drawn], diameter[drawn], pieces[drawn], tilt, out.part(drawn))
+    if skin is not None:
+        # Long straight hairs go through the streamlines' last pass too (a fold, a leg by the belly
+        # may lie in their way); the others keep their bytes and cost nothing.
+        rows = np.arange(len(type_id))[drawn]
+        rows = rows[length[rows] > skin.checked_length]
+        skin.keep_runs_outside(out.points, out.start[rows], counts[rows], 0.5 * diameter[rows])
     rows = np.flatnonzero(laid)
     if len(rows):
         grid = _segments(type_id[rows], hair[rows], salt, table, lift, length[rows], pieces[rows],
@@ -185,7 +191,8 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
         settle = lowest[rows] * np.clip(1.0 - skin.free(rows) / length[rows], 0.0, 1.0)
         np.subtract(grid.elevation, grid.along[:, :-1] * settle[:, None].astype(np.float32),
                     out=grid.elevation)
-        lines = skin.lay(rows, grid.seg_length, grid.elevation, grid.along, 0.5 * diameter[rows])
+        lines = skin.lay(rows, grid.seg_length, grid.elevation, grid.along, 0.5 * diameter[rows],
+                         length[rows] > skin.checked_length)
         part = out.part(rows)
         for axis in range(3):
             part.put_points(axis, lines[:, :, axis], grid.keep)

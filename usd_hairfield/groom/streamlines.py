@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 from ..mesh.geometry import normalize_rows, project_to_tangent, row_norms
 from ..mesh.topology import TriMesh
+from .clearance import FaceGrid, keep_outside, keep_runs_outside
 from .reach import ReachTable, root_tilt
 from .skin import clamp_weights, skin_walk
 
@@ -53,6 +54,10 @@ class Skin:
     moves : edges a foot may cross per step (:func:`walk_moves`, the coat's).
     lean : (m,) radians, the most any root's hair on each triangle may need to turn up
         (:func:`.reach.face_lean`).
+    faces : the skin's faces by grid cell, for the last pass that keeps hair outside
+        (:func:`.clearance.keep_outside`).
+    checked_length : scene units: hairs longer than this go through that pass (streamlines, and
+        straight hairs reaching skin beside their root's); :func:`checked_length`.
     """
 
     mesh: TriMesh
@@ -67,6 +72,8 @@ class Skin:
     gravity: float
     moves: int
     lean: np.ndarray
+    faces: FaceGrid
+    checked_length: float
 
     def too_long(self, length: np.ndarray) -> np.ndarray:
         """(h,) bool: the hairs of ``length`` (h,) scene units a straight line does not draw well —
@@ -74,6 +81,11 @@ class Skin:
         if self.gravity > 0.0:
             return np.ones(len(self.triangle), dtype=bool)
         return self.reach.too_long(self.triangle, self.direction, length)
+
+    def keep_runs_outside(self, points: np.ndarray, start: np.ndarray, counts: np.ndarray,
+                          clearance: np.ndarray) -> None:
+        """:func:`.clearance.keep_runs_outside` against this skin."""
+        keep_runs_outside(self.faces, points, start, counts, clearance)
 
     def free(self, rows: np.ndarray) -> np.ndarray:
         """(k,) scene units: how long a straight hair may be from roots ``rows`` along their
@@ -97,12 +109,17 @@ class Skin:
         return tilt
 
     def lay(self, rows: np.ndarray, seg_length: np.ndarray, elevation: np.ndarray,
-            along: np.ndarray, clearance: np.ndarray) -> np.ndarray:
+            along: np.ndarray, clearance: np.ndarray, checked: np.ndarray) -> np.ndarray:
         """(k, S + 1, 3) float64 points of hairs ``rows`` grown over the skin (see
-        :func:`lay_streamlines`)."""
-        return lay_streamlines(self.mesh, self.field, self.triangle[rows], self.barycentric[rows],
-                               self.root[rows], seg_length, elevation, along, clearance, self.down,
-                               self.gravity, self.moves)
+        :func:`lay_streamlines`); those ``checked`` ((k,) bool) are then kept outside all of it
+        (:func:`.clearance.keep_outside`)."""
+        lines = lay_streamlines(self.mesh, self.field, self.triangle[rows], self.barycentric[rows],
+                                self.root[rows], seg_length, elevation, along, clearance, self.down,
+                                self.gravity, self.moves)
+        checked = np.flatnonzero(checked)
+        if len(checked):
+            lines[checked] = keep_outside(self.faces, lines[checked], clearance[checked])
+        return lines
 
 
 def lay_streamlines(mesh: TriMesh, field, tri: np.ndarray, bary: np.ndarray, root: np.ndarray,
@@ -175,7 +192,23 @@ def _clear(walk, p, step, length, tri, clearance, fallback) -> np.ndarray:
 def walk_moves(mesh: TriMesh, segment: float) -> int:
     """Edges a foot may cross per step: enough for a ``segment`` (scene units) over the mesh's median
     edge. Fixed per coat, so a hair's walk never depends on the other hairs of its chunk."""
-    edge = mesh.points[mesh.edges[:, 1]] - mesh.points[mesh.edges[:, 0]]
-    typical = float(np.median(row_norms(edge))) if len(edge) else 1.0
-    spans = float(segment) / max(typical, 1e-300)
+    spans = float(segment) / max(typical_edge(mesh), 1e-300)
     return int(np.clip(np.ceil(MOVES_PER_EDGE * spans), MIN_MOVES, MAX_MOVES))
+
+
+#: Hairs longer than this many median edges go through the last pass (:func:`checked_length`).
+CHECKED_EDGES = 5.0
+
+
+def checked_length(mesh: TriMesh) -> float:
+    """Scene units: hairs longer than :data:`CHECKED_EDGES` median edges are kept off all skin by
+    the last pass; shorter ones keep to the skin their walk or root frame sees. A cost bound: on the
+    mouse at lengthScale 1 checking every streamline moved 1 in 20,000 sampled points and cost a
+    third of the coat's time (its coat stays as drawn); at lengthScale 5 nearly every hair is checked."""
+    return CHECKED_EDGES * typical_edge(mesh)
+
+
+def typical_edge(mesh: TriMesh) -> float:
+    """The mesh's median edge length, scene units (1 without edges)."""
+    edge = mesh.points[mesh.edges[:, 1]] - mesh.points[mesh.edges[:, 0]]
+    return float(np.median(row_norms(edge))) if len(edge) else 1.0

@@ -1,0 +1,214 @@
+"""The last pass of long hair: no point inside the skin, every point its radius above the faces (SPEC §9).
+
+The streamline's walk keeps a hair clear of the skin below it, but not of skin elsewhere: a hair from
+an ear may pass through the head beside it. This pass re-walks each hair's polyline from its root,
+segment by segment and vectorised over hairs: each segment keeps its drawn length and direction from
+the (possibly moved) previous point; where its end lies inside the skin or closer to the faces than
+the hair's radius, it is lifted to that clearance along its nearest face's normal and the segment
+is turned towards the lifted end at its own length (a few rounds; then along that normal).
+
+Inside means behind the nearest face (among faces equally near, the one the point lies most squarely
+in front of or behind: at an edge or corner that one decides the side), so an open skin's back
+counts as inside too. Nearest faces come from a uniform grid over the triangles whose cells are at
+least as wide as the longest segment plus the clearance: a segment's end with no face in its 27
+cells cannot have crossed the skin from its start, which was outside, so it needs nothing.
+"""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..mesh.closest import closest_on_triangles
+from ..mesh.geometry import normalize_rows, row_norms, triangle_normals
+from ..mesh.topology import TriMesh
+
+#: Rounds of lift and turn back to the segment's length; a segment still low after them leaves its
+#: start along its end's nearest face's normal (every segment keeps its length).
+ROUNDS = 3
+#: Points whose nearest faces are looked for at once (bounds the memory of their pairs).
+POINTS_PER_BLOCK = 4096
+_OFFSETS = np.stack(np.meshgrid(*[np.arange(-1, 2)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+
+
+@dataclass(frozen=True, eq=False)
+class FaceGrid:
+    """The mesh's triangles by the cube ``cell`` wide their centroid lies in.
+
+    Attributes
+    ----------
+    corners : (m, 3, 3) triangle corners; normal : (m, 3) unit face normals.
+    centre, radius : (m, 3), (m,) each triangle's bounding sphere about its centroid.
+    low : (3,) the grid's corner; shape : (3,) cells along each axis; cell : cube width, scene units.
+    first : (cells + 1,) where each cell's triangles start in ``triangle`` (CSR): those whose
+        bounding box overlaps the cell or one of its neighbours.
+    """
+
+    corners: np.ndarray
+    normal: np.ndarray
+    centre: np.ndarray
+    radius: np.ndarray
+    low: np.ndarray
+    shape: np.ndarray
+    cell: float
+    first: np.ndarray
+    triangle: np.ndarray
+
+    @classmethod
+    def of(cls, mesh: TriMesh, reach: float) -> "FaceGrid":
+        """The grid for finding every face within ``reach`` (scene units) of a point: cells that
+        wide (at least a hundredth of the mesh's size), each listing the triangles whose bounding
+        box overlaps it or one of its 26 neighbours, so a point's one cell lists all it needs."""
+        corners = mesh.points[mesh.triangles].astype(np.float64)
+        centre = corners.mean(axis=1)
+        radius = row_norms(corners - centre[:, None]).max(axis=1, initial=0.0)
+        extent = np.ptp(corners.reshape(-1, 3), axis=0).max(initial=0.0) if len(corners) else 1.0
+        cell = max(float(reach), 0.01 * float(extent), 1e-12)
+        # One cell of margin all round: every listed cell lies inside the grid.
+        low = (corners.min(axis=(0, 1)) if len(corners) else np.zeros(3)) - cell
+        lo = np.floor((corners.min(axis=1) - low) / cell).astype(np.int64) - 1
+        span = np.floor((corners.max(axis=1) - low) / cell).astype(np.int64) + 2 - lo
+        shape = (lo + span).max(axis=0, initial=0) + 1
+        # Every (triangle, cell) of each triangle's widened box, by mixed-radix counting within it.
+        per = span.prod(axis=1)
+        tri = np.repeat(np.arange(len(corners)), per)
+        rank = np.arange(len(tri)) - np.repeat(np.cumsum(per) - per, per)
+        s = span[tri]
+        ijk = lo[tri] + np.stack([rank // (s[:, 1] * s[:, 2]), (rank // s[:, 2]) % s[:, 1], rank % s[:, 2]], axis=1)
+        key = (ijk[:, 0] * shape[1] + ijk[:, 1]) * shape[2] + ijk[:, 2]
+        order = np.argsort(key, kind="stable")
+        first = np.searchsorted(key[order], np.arange(shape.prod() + 1))
+        return cls(corners, triangle_normals(mesh), centre, radius, low, shape, cell, first, tri[order])
+
+    def nearest(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The nearest face point of points ``q`` (k, 3) among the faces in their 27 cells.
+
+        Returns ``found`` (k,) bool (a face within reach), ``closest`` (k, 3) the point on it and
+        ``normal`` (k, 3) the face's normal (see the module docstring for faces equally near).
+        """
+        found = np.zeros(len(q), dtype=bool)
+        closest, normal = np.zeros((len(q), 3)), np.zeros((len(q), 3))
+        for start in range(0, len(q), POINTS_PER_BLOCK):
+            at = slice(start, start + POINTS_PER_BLOCK)
+            found[at], closest[at], normal[at] = self._nearest(q[at])
+        return found, closest, normal
+
+    def _nearest(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        row, tri = self._pairs(q)
+        # Lower bounds of each pair's distance: the triangle's bounding sphere, its plane. The pair
+        # of the least bound measured exactly bounds each point's answer above: only the pairs
+        # whose lower bound is below that are measured exactly, a few per point.
+        gap = q[row] - self.centre[tri]
+        lower = np.maximum(row_norms(gap) - self.radius[tri], np.abs(np.einsum("ij,ij->i", gap, self.normal[tri])))
+        first = _first_least(row, lower, len(q))
+        point = closest_on_triangles(q[row[first]], *(self.corners[tri[first], k] for k in range(3)))
+        upper = np.full(len(q), np.inf)
+        upper[row[first]] = row_norms(q[row[first]] - point)
+        keep = lower <= upper[row] * (1 + 1e-9) + 1e-12
+        row, tri = row[keep], tri[keep]
+        point = closest_on_triangles(q[row], *(self.corners[tri, k] for k in range(3)))
+        gap = q[row] - point
+        distance = row_norms(gap)
+        squarely = np.abs(np.einsum("ij,ij->i", gap, self.normal[tri])) / np.maximum(distance, 1e-300)
+        near = np.full(len(q), np.inf)
+        np.minimum.at(near, row, distance)
+        tie = distance <= near[row] * (1 + 1e-6) + 1e-12
+        best = _first_least(row, -np.where(tie, squarely, -1.0), len(q))
+        found = np.zeros(len(q), dtype=bool)
+        closest, normal = np.zeros((len(q), 3)), np.zeros((len(q), 3))
+        found[row[best]] = True
+        closest[row[best]], normal[row[best]] = point[best], self.normal[tri[best]]
+        return found, closest, normal
+
+    def _pairs(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(row, triangle) of every triangle listed in each point's cell, rows ascending."""
+        ijk = np.floor((q - self.low) / self.cell).astype(np.int64)
+        valid = ((ijk >= 0) & (ijk < self.shape)).all(axis=1)
+        key = np.where(valid, (ijk[:, 0] * self.shape[1] + ijk[:, 1]) * self.shape[2] + ijk[:, 2], 0)
+        start = self.first[key]
+        count = np.where(valid, self.first[key + 1] - start, 0)
+        at = np.repeat(start - (np.cumsum(count) - count), count) + np.arange(count.sum())
+        return np.repeat(np.arange(len(q)), count), self.triangle[at]
+
+
+def _first_least(row: np.ndarray, value: np.ndarray, rows: int) -> np.ndarray:
+    """Index of the first least ``value`` of every row present in ``row`` (ascending)."""
+    least = np.full(rows, np.inf)
+    np.minimum.at(least, row, value)
+    at = np.flatnonzero(value <= least[row])
+    return at[np.r_[True, row[at][1:] != row[at][:-1]]] if len(at) else at
+
+
+def keep_outside(grid: FaceGrid, points: np.ndarray, clearance: np.ndarray) -> np.ndarray:
+    """(k, n, 3) float64 polylines ``points`` (k, n, 3), the root first, re-walked outside the skin.
+
+    Every segment keeps its direction and length from the previous, possibly moved, point unless its
+    end is inside or within ``clearance`` (k,) scene units of the faces: then it is lifted and turned
+    (module docstring). Roots stay where they are. A point is looked at only when its start's
+    distance from the skin (a lower bound, carried along) less the segment's length could be below
+    the clearance: a hair standing off the skin costs nothing.
+    """
+    out = np.array(points, dtype=np.float64)
+    p = out[:, 0].copy()
+    away = np.zeros(len(p))                     # lower bound of each start's distance from the faces
+    for j in range(1, out.shape[1]):
+        step = points[:, j] - points[:, j - 1]
+        length = row_norms(step)
+        q = p + step
+        away -= length
+        rows = np.flatnonzero((length > 0.0) & (away < clearance))
+        for round_ in range(ROUNDS + 1):
+            low, distance, lifted, normal = _low(grid, q[rows], clearance[rows])
+            if round_ == 0:
+                away[rows] = distance
+            if not len(low):
+                break
+            rows = rows[low]
+            away[rows] = 0.0
+            # Towards the lifted end at the segment's length; a segment still low after that many
+            # rounds (its way to the lifted end rounds a rim) leaves along that face's normal.
+            heading = normalize_rows(lifted - p[rows], fallback=(0.0, 0.0, 1.0)) if round_ < ROUNDS else normal
+            q[rows] = p[rows] + length[rows, None] * heading
+        out[:, j] = p = q
+    return out
+
+
+def keep_runs_outside(grid: FaceGrid, points: np.ndarray, start: np.ndarray, counts: np.ndarray,
+                      clearance: np.ndarray) -> None:
+    """:func:`keep_outside` for hairs stored as runs of ``points`` (P, 3) float32, in place: hair
+    ``i`` is ``points[start[i]:start[i] + counts[i]]``. Only the points it moves are written back, so
+    every other point keeps its bytes."""
+    if not len(start):
+        return
+    at = start[:, None] + np.minimum(np.arange(counts.max()), counts[:, None] - 1)    # ends repeat
+    lines = points[at].astype(np.float64)
+    moved = keep_outside(grid, lines, clearance).astype(np.float32)
+    changed = (moved != points[at]).any(axis=2)
+    points[at[changed]] = moved[changed]
+
+
+def _low(grid: FaceGrid, q: np.ndarray, clearance: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The rows of points ``q`` inside or below ``clearance``; every point's distance from the faces
+    (the grid's cell where none is within its cells: at least that); where the low ones lift to,
+    ``clearance`` over their nearest face point along its face's normal; and that normal."""
+    found, closest, normal = grid.nearest(q)
+    gap = q - closest
+    distance = np.where(found, row_norms(gap), grid.cell)
+    low = np.flatnonzero(found & ((np.einsum("ij,ij->i", gap, normal) < 0.0)
+                                  | (distance < clearance * (1 - 1e-6))))
+    return low, distance, closest[low] + clearance[low, None] * normal[low], normal[low]
+
+
+_GRIDS: "weakref.WeakKeyDictionary[TriMesh, dict]" = weakref.WeakKeyDictionary()
+
+
+def face_grid(mesh: TriMesh, reach: float) -> FaceGrid:
+    """The mesh's :class:`FaceGrid` for ``reach``, built once per mesh and reach (every chunk of a
+    coat asks for the same one; the answers do not depend on the cells' width beyond it)."""
+    grids = _GRIDS.setdefault(mesh, {})
+    key = float(reach)
+    if key not in grids:
+        grids[key] = FaceGrid.of(mesh, key)
+    return grids[key]
