@@ -1,6 +1,7 @@
 """The memory guard: huge coats are refused at once, with a one-line message."""
 
 import tracemalloc
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -59,3 +60,17 @@ def test_bad_requests_are_input_errors(request_, message):
 def test_field_method_needs_a_field():
     with pytest.raises(InputError, match="needs a solved tangent field"):
         plan_coat(grid_plane(2, 2), None, CoatRequest())
+
+
+def test_long_coats_count_their_streamline_points():
+    mesh = icosphere(3, radius=40.0)      # r = 4 cm: guard hair 5× the mouse's is a streamline
+    types = resolve_types("mouse")
+    short, laid = bytes_per_hair(types), bytes_per_hair(types, np.ones(len(types)))
+    assert laid > 1.5 * short                             # 10+ segments a streamline, about 5 drawn
+    hairs = 5000
+    budget = hairs * short                                # fits just, as drawn
+    request = CoatRequest(mm_per_unit=1.0, count=hairs, memory_budget=budget)
+    assert plan_coat(mesh, FlatField(), request).n_hairs == hairs             # short hair: drawn
+    for long_coat in (dict(length_scale=5.0), dict(gravity=1.0, down=(0.0, 0.0, -1.0))):
+        with pytest.raises(BudgetError, match="bytes per hair"):
+            plan_coat(mesh, FlatField(), replace(request, **long_coat))

@@ -9,10 +9,14 @@ Bytes per hair (``P`` = mean curve points per hair; the mouse preset has ``P`` â
   uniform primvars (type token 8, type id 4, face 4, triangle 12, barycentric 12, direction 12,
   st 8) = 16Â·P + 64.
 
-Growing one chunk needs about 150 bytes per segment on top, for the chunk only.
+Streamlines (long hair, :mod:`.streamlines`) have at least 10 segments: ``P`` counts them by an upper
+bound of their share per type. Growing one chunk needs about 150 bytes per segment on top, for the
+chunk only.
 """
 
 from __future__ import annotations
+
+import numpy as np
 
 from ..errors import BudgetError
 from ..mesh.topology import TriMesh
@@ -23,9 +27,10 @@ from .shapes import mean_points_per_hair
 from .request import CoatRequest
 
 
-def bytes_per_hair(types: tuple[HairType, ...]) -> int:
-    """Estimated bytes each hair of a whole coat holds at once (see the module docstring)."""
-    return int(round(32.0 * mean_points_per_hair(types) + 164.0))
+def bytes_per_hair(types: tuple[HairType, ...], laid: np.ndarray | None = None) -> int:
+    """Estimated bytes each hair of a whole coat holds at once (see the module docstring), the
+    shares ``laid`` (T,) of each type grown as streamlines (none when None)."""
+    return int(round(32.0 * mean_points_per_hair(types, laid) + 164.0))
 
 
 def estimate_hairs(mesh: TriMesh, request: CoatRequest) -> int:
@@ -41,15 +46,25 @@ def capped_hairs(n_hairs: int, request: CoatRequest) -> int:
     return n_hairs if request.max_hairs is None else min(n_hairs, int(request.max_hairs))
 
 
-def check_budget(n_hairs: int, request: CoatRequest, types: tuple[HairType, ...]) -> None:
+def check_budget(n_hairs: int, request: CoatRequest, types: tuple[HairType, ...], laid=None) -> None:
     """Refuse a coat above ``request.memory_budget``.
+
+    ``laid`` bounds the share of each type's hairs grown as streamlines: (T,), or a function giving
+    it (:func:`.coat.streamline_shares`, called only when the coat fits with none and not with all);
+    without it every hair is one under gravity, none otherwise.
 
     Raises
     ------
     BudgetError
         One line: how many hairs, how much memory, and which attribute or flag sets the count.
     """
-    per_hair = bytes_per_hair(types)
+    if laid is None:
+        laid = np.full(len(types), 1.0 if request.gravity > 0.0 and request.method == "field" else 0.0)
+    elif callable(laid):
+        fits = [n_hairs * bytes_per_hair(types, np.full(len(types), share)) <= request.memory_budget
+                for share in (0.0, 1.0)]
+        laid = np.full(len(types), float(fits[1])) if fits[0] == fits[1] else laid()
+    per_hair = bytes_per_hair(types, laid)
     need = n_hairs * per_hair
     if need > request.memory_budget:
         raise BudgetError(

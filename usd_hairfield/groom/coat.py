@@ -142,7 +142,7 @@ def plan_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -
         types = (straight_type(types),)
     asked = estimate_hairs(mesh, request)
     n = capped_hairs(asked, request)
-    check_budget(n, request, types)
+    check_budget(n, request, types, lambda: streamline_shares(mesh, request, types))
 
     # spawn(5)'s first four children are spawn(4)'s: the proxy's seed leaves the coat as it was.
     roots_seed, probe_seed, type_seed, salt_seed, proxy_seed = np.random.SeedSequence(
@@ -167,6 +167,32 @@ def plan_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -
     proxy = (proxy_subset(density, tri, bary, request.proxy_hairs, np.random.default_rng(proxy_seed))
              if request.proxy_hairs > 0 else None)
     return CoatPlan(request, types, tri, bary, type_id, region_id, region_area, salt, normals, proxy, asked)
+
+
+def streamline_shares(mesh: TriMesh, request: CoatRequest, types: tuple[HairType, ...]) -> np.ndarray:
+    """(T,) an upper bound of the share of each type's hairs grown as streamlines: all under
+    gravity; otherwise the area share of the triangles where its longest hair is longer than a
+    straight one may be somewhere (the coat's reach table, which growing reuses). 0 for the wind."""
+    if request.method == "wind":
+        return np.zeros(len(types))
+    if request.gravity > 0.0:
+        return np.ones(len(types))
+    table = TypeTable.of(types, request.mm_per_unit, request.length_scale)
+    longest = table.length_mean + SIZE_CUT * table.length_std_dev
+    present = np.array([t.fraction > 0.0 for t in types])
+    reach, rise = coat_reach(table, present, np.radians(request.lift_angle))
+    least = reach_table(mesh, reach, rise).least
+    area = row_norms(np.cross(*(mesh.points[mesh.triangles[:, k]] - mesh.points[mesh.triangles[:, 0]]
+                                for k in (1, 2))))
+    return np.array([area[least < length].sum() for length in longest]) / max(area.sum(), 1e-300)
+
+
+def coat_reach(table: TypeTable, present: np.ndarray, lift: float) -> tuple[float, float]:
+    """The reach table's key of a coat: the longest hair its types ``present`` can draw (scene
+    units) and their lowest line (radians)."""
+    reach = float(np.max((table.length_mean + SIZE_CUT * table.length_std_dev)[present], initial=0.0))
+    rise = lift - 0.5 * float(np.max(np.minimum(table.droop, lift)[present], initial=0.0))
+    return reach, rise
 
 
 def allocate_types(types: tuple[HairType, ...], region_id: np.ndarray, region_names: tuple[str, ...],
@@ -242,8 +268,7 @@ def skin_of(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, tri: np.ndarray,
     """The :class:`Skin` a chunk's hairs are drawn against; its reach table is the coat's (the
     longest hair its types can draw, their lowest line: of the types it has) whatever the chunk."""
     present = np.bincount(plan.type_id, minlength=len(plan.types)) > 0
-    reach = float(np.max((table.length_mean + SIZE_CUT * table.length_std_dev)[present], initial=0.0))
-    rise = lift - 0.5 * float(np.max(np.minimum(table.droop, lift)[present], initial=0.0))
+    reach, rise = coat_reach(table, present, lift)
     down = normalize_rows(np.asarray(plan.request.down, dtype=np.float64)[None])[0]
     # The last pass's cells hold a streamline's longest segment (its pieces' jitter at the extremes)
     # and the thickest hair's radius.

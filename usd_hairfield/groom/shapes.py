@@ -79,11 +79,14 @@ def segments_per_piece(pieces: np.ndarray, least: int = MIN_SEGMENTS) -> np.ndar
     return np.maximum(1, (least + pieces - 1) // pieces)
 
 
-def mean_points_per_hair(types: tuple[HairType, ...]) -> float:
-    """Share-weighted mean number of curve points per hair of these types."""
+def mean_points_per_hair(types: tuple[HairType, ...], laid: np.ndarray | None = None) -> float:
+    """Share-weighted mean number of curve points per hair of these types, of which the shares
+    ``laid`` ((T,), 0 for none) are streamlines (at least ``LAID_SEGMENTS`` segments)."""
     shares = np.array([t.fraction for t in types], dtype=np.float64)
-    points = [np.mean(1 + (p := np.arange(t.bends, t.bends_max + 1) + 1) * segments_per_piece(p))
-              for t in types]
+    laid = np.zeros(len(types)) if laid is None else np.asarray(laid, dtype=np.float64)
+    points = [(1.0 - share) * np.mean(1 + (p := np.arange(t.bends, t.bends_max + 1) + 1) * segments_per_piece(p))
+              + share * np.mean(1 + p * segments_per_piece(p, LAID_SEGMENTS))
+              for t, share in zip(types, laid)]
     return float(shares @ points / shares.sum()) if shares.sum() > 0 else float(np.mean(points))
 
 
