@@ -271,13 +271,14 @@ def skin_of(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, tri: np.ndarray,
     reach, rise = coat_reach(table, present, lift)
     down = normalize_rows(np.asarray(plan.request.down, dtype=np.float64)[None])[0]
     # The last pass's cells hold a streamline's longest segment (its pieces' jitter at the extremes)
-    # and the thickest hair's radius.
+    # and the thickest hair's radius; a coat with no hair as long as the pass checks needs none.
     radius = 0.5 * float(np.max((table.diameter_mean + SIZE_CUT * table.diameter_std_dev)[present], initial=0.0))
     longest = reach * (1.0 + PIECE_JITTER) / (1.0 - PIECE_JITTER) / LAID_SEGMENTS
+    checked = checked_length(mesh)
+    faces = face_grid(mesh, longest + radius) if reach > checked else None
     return Skin(mesh, field, tri, bary, root, direction, normal, reach_table(mesh, reach, rise), down,
                 float(plan.request.gravity), walk_moves(mesh, reach / LAID_SEGMENTS),
-                face_lean(mesh, field, skin_walk(mesh).face_normal), face_grid(mesh, longest + radius),
-                checked_length(mesh))
+                face_lean(mesh, field, skin_walk(mesh).face_normal), faces, checked)
 
 
 def grow_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -> Coat:

@@ -55,7 +55,7 @@ class Skin:
     lean : (m,) radians, the most any root's hair on each triangle may need to turn up
         (:func:`.reach.face_lean`).
     faces : the skin's faces by grid cell, for the last pass that keeps hair outside
-        (:func:`.clearance.keep_outside`).
+        (:func:`.clearance.keep_outside`); None when no hair is longer than ``checked_length``.
     checked_length : scene units: hairs longer than this go through that pass (streamlines, and
         straight hairs reaching skin beside their root's); :func:`checked_length`.
     """
@@ -72,7 +72,7 @@ class Skin:
     gravity: float
     moves: int
     lean: np.ndarray
-    faces: FaceGrid
+    faces: FaceGrid | None
     checked_length: float
 
     def too_long(self, length: np.ndarray) -> np.ndarray:
