@@ -122,3 +122,38 @@ def equator_edges(points: np.ndarray, edges: np.ndarray, up: int) -> tuple[np.nd
     along = np.einsum("ij,ij->i", tangent / length[:, None], east / np.linalg.norm(east, axis=1)[:, None])
     on = (np.abs(p[:, :, up]).max(axis=1) < 0.6 * length.mean()) & (np.abs(along) > 0.7)
     return on, along > 0
+
+
+def two_shells(level: int = 5, gap: float = 0.003, apart: bool = False) -> TriMesh:
+    """An icosphere and a copy ``1 + gap`` times its size about the same centre (an eyeball in its
+    socket, a garment's lining), wound oppositely; ``apart`` moves the copy 3 radii away instead."""
+    points, faces = icosphere_arrays(level)
+    outer = points * (1.0 + gap) + ([3.0, 0.0, 0.0] if apart else 0.0)
+    triangles = np.concatenate([faces, faces[:, ::-1] + len(points)])
+    return build_trimesh(np.concatenate([points, outer]), np.full(len(triangles), 3), triangles.ravel())
+
+
+def folded_sheet(n: int = 64, gap: float = 0.003, folded: bool = True) -> TriMesh:
+    """A 2 × 1 grid plane of ``2n × n`` quads folded in half over x = 1, its halves ``gap`` apart
+    (``folded=False``: the same sheet flat)."""
+    sheet = grid_plane(2 * n, n, 2.0)
+    points = sheet.points[:, [0, 1, 2]] * [1.0, 0.5, 1.0]
+    if folded:
+        back = points[:, 0] > 1.0
+        points[back, 0] = 2.0 - points[back, 0]
+        points[back, 2] = gap
+    return build_trimesh(points, np.full(len(sheet.triangles), 3), sheet.triangles.ravel())
+
+
+def thin_plate(n: int = 64, thickness: float = 0.003) -> TriMesh:
+    """A closed unit-square plate ``thickness`` thick: two ``n × n`` grids (top facing +z, bottom
+    facing −z) joined along their border by one row of quads."""
+    top = grid_plane(n, n)
+    k = np.arange(n)
+    ring = np.concatenate([k, n + k * (n + 1), (n + 1) * n + n - k, (n - k) * (n + 1)])   # counter-clockwise
+    count = top.n_points
+    rim = np.stack([ring, ring + count, np.roll(ring, -1) + count, np.roll(ring, -1)], axis=1)
+    points = np.concatenate([top.points + [0.0, 0.0, thickness / 2], top.points - [0.0, 0.0, thickness / 2]])
+    triangles = np.concatenate([top.triangles, top.triangles[:, ::-1] + count])
+    counts = np.concatenate([np.full(len(triangles), 3), np.full(len(rim), 4)])
+    return build_trimesh(points, counts, np.concatenate([triangles.ravel(), rim.ravel()]))

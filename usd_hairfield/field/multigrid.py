@@ -21,7 +21,7 @@ SMOOTHING_SWEEPS = 2
 MAX_CG_ITERATIONS = 2000
 
 
-def grounded_solver(A: sparse.csr_matrix, ground: np.ndarray, points: np.ndarray, spacing: float):
+class GroundedSolver:
     """A solver for a PSD system whose kernel is the constants on some groups of unknowns.
 
     ``ground`` holds one unknown of each such group (a rhs must sum to 0 over the group). Adding to
@@ -29,31 +29,43 @@ def grounded_solver(A: sparse.csr_matrix, ground: np.ndarray, points: np.ndarray
     the group's rows sum to zero, so the grounded unknown ends up 0. ``points`` (k, 3) and ``spacing``
     (scene units) place the unknowns for the multigrid preconditioner.
 
-    Returns ``solve(rhs, rtol) -> x``: CG preconditioned by a multigrid V-cycle.
+    ``solver(rhs, rtol) -> x``: CG preconditioned by a multigrid V-cycle; ``iterations`` is the CG's
+    count of the last solve (what the tests hold to).
     """
-    from scipy import sparse
-    from scipy.sparse.linalg import LinearOperator, cg
 
-    scale = max(np.abs(A.diagonal()).mean(), np.finfo(np.float64).tiny)
-    shift = np.zeros(A.shape[0])
-    shift[ground] = scale
-    A = (A + sparse.diags(shift)).tocsr()
-    precondition = LinearOperator(A.shape, matvec=_multigrid(A, points, spacing), dtype=np.float64)
+    def __init__(self, A: sparse.csr_matrix, ground: np.ndarray, points: np.ndarray, spacing: float):
+        from scipy import sparse
+        from scipy.sparse.linalg import LinearOperator
 
-    def solve(rhs: np.ndarray, rtol: float) -> np.ndarray:
-        x, info = cg(A, rhs, rtol=rtol, maxiter=MAX_CG_ITERATIONS, M=precondition)
+        scale = max(np.abs(A.diagonal()).mean(), np.finfo(np.float64).tiny)
+        shift = np.zeros(A.shape[0])
+        shift[ground] = scale
+        self.matrix = (A + sparse.diags(shift)).tocsr()
+        self.cycle = _multigrid(self.matrix, points, spacing)
+        self.precondition = LinearOperator(A.shape, matvec=self.cycle, dtype=np.float64)
+        self.iterations = 0
+
+    def __call__(self, rhs: np.ndarray, rtol: float) -> np.ndarray:
+        from scipy.sparse.linalg import cg
+
+        count = [0]
+        x, info = cg(self.matrix, rhs, rtol=rtol, maxiter=MAX_CG_ITERATIONS, M=self.precondition,
+                     callback=lambda _: count.__setitem__(0, count[0] + 1))
+        self.iterations = count[0]
         warn_unconverged(info)
         return x
-
-    return solve
 
 
 def _multigrid(A: sparse.csr_matrix, points: np.ndarray, spacing: float):
     """A symmetric smoothed-aggregation V-cycle for ``A`` (a function rhs → approximate solution).
 
-    Aggregates are the unknowns falling in one cube of a grid three spacings wide (coarser levels
-    triple it), so the hierarchy is built with a handful of vectorised sparse products (a sparse LU
-    of a large cotangent Laplacian fills in far too much).
+    Aggregates are the connected pieces of ``A``'s graph inside one cube of a grid three spacings
+    wide (coarser levels triple it), so the hierarchy is built with a handful of vectorised sparse
+    products (a sparse LU of a large cotangent Laplacian fills in far too much). Cubes alone would
+    merge unknowns that lie close in space but far apart on the surface — two shells 0.3 % apart, the
+    two sides of a thin plate or of a folded sheet — into one coarse unknown, which cannot hold the
+    different values the two sides need: CG then takes some twenty times the iterations (250 against
+    14 for two 82k-point shells). Split by the graph, every aggregate is a patch of one surface.
     """
     from scipy import sparse
     from scipy.linalg import lu_factor, lu_solve
@@ -63,8 +75,12 @@ def _multigrid(A: sparse.csr_matrix, points: np.ndarray, spacing: float):
     while A.shape[0] > COARSE_SIZE:
         cube = np.floor((points - points.min(axis=0)) / cell).astype(np.int64)
         size = cube.max(axis=0) + 1
-        _, aggregate = np.unique((cube[:, 0] * size[1] + cube[:, 1]) * size[2] + cube[:, 2],
-                                 return_inverse=True)
+        cell_id = (cube[:, 0] * size[1] + cube[:, 1]) * size[2] + cube[:, 2]
+        aggregate = _graph_split(A, cell_id)
+        if size.prod() == 1 and aggregate.max() + 1 > 0.8 * A.shape[0]:
+            # Many separate pieces (scattered triangles) that no cube can join: merge them by space,
+            # as the coarsening must end somewhere.
+            aggregate = np.unique(cell_id, return_inverse=True)[1]
         cell *= 3.0
         n_coarse = int(aggregate.max()) + 1
         # A level that removes under a fifth of the unknowns costs a level for little coarsening.
@@ -96,6 +112,18 @@ def _multigrid(A: sparse.csr_matrix, points: np.ndarray, spacing: float):
         return x
 
     return cycle
+
+
+def _graph_split(A: sparse.csr_matrix, cell: np.ndarray) -> np.ndarray:
+    """(k,) aggregate ids: the connected pieces of ``A``'s graph inside each cell (``cell`` (k,) ids)."""
+    from scipy import sparse
+    from scipy.sparse.csgraph import connected_components
+
+    coo = A.tocoo()
+    inside = cell[coo.row] == cell[coo.col]
+    graph = sparse.csr_matrix((np.ones(int(inside.sum()), np.int8), (coo.row[inside], coo.col[inside])),
+                              shape=A.shape)
+    return connected_components(graph, directed=False)[1]
 
 
 def _spectral_radius(A: sparse.csr_matrix, inv_diag: np.ndarray) -> float:

@@ -19,7 +19,7 @@ from ..mesh import geometry
 from ..mesh.topology import TriMesh, connected_components
 from . import dec
 from .constraints import FieldConstraints
-from .multigrid import grounded_solver
+from .multigrid import GroundedSolver
 
 #: The positive clamp of ⋆1 in the split's particular solution, relative to the mean |⋆1|.
 STAR1_FLOOR = 0.05
@@ -150,13 +150,13 @@ def sparse_problems(mesh: TriMesh, with_triangles: bool) -> ScalarProblems:
         first = np.unique(groups, return_index=True)[1]
         centroids = sum(geometry.triangle_corners(mesh))[valid] / 3.0
         # Neighbouring centroids lie about 1/√3 of an edge apart.
-        return groups, open_group, grounded_solver(K, first[~open_group], centroids, 0.6 * spacing)
+        return groups, open_group, GroundedSolver(K, first[~open_group], centroids, 0.6 * spacing)
 
     with ThreadPoolExecutor(SOLVE_THREADS) as threads:
         # The two hierarchies are built side by side (the sparse products release the GIL).
         triangles = threads.submit(triangle_problem) if with_triangles else None
         points_group = vertex_groups(mesh, star1)
-        solve_vertex = grounded_solver(dec.cotangent_laplacian(mesh, star1),
+        solve_vertex = GroundedSolver(dec.cotangent_laplacian(mesh, star1),
                                        np.unique(points_group, return_index=True)[1], mesh.points, spacing)
         triangles_group, open_group, solve_triangle = (
             triangles.result() if triangles else (np.zeros(0, np.int64), np.zeros(0, bool), None))
