@@ -55,8 +55,9 @@ def define_curves(stage: Usd.Stage, path: str, coat, mesh: TriMesh, *, st: np.nd
     curves.CreateTypeAttr(UsdGeom.Tokens.linear)
     curves.CreateBasisAttr(UsdGeom.Tokens.bezier)
     curves.CreateWrapAttr(UsdGeom.Tokens.nonperiodic)
-    curves.CreateCurveVertexCountsAttr(Vt.IntArray.FromNumpy(coat.curve_vertex_counts.astype(np.int32)))
-    widths = coat.widths.astype(np.float32)
+    curves.CreateCurveVertexCountsAttr(Vt.IntArray.FromNumpy(np.asarray(coat.curve_vertex_counts, np.int32)))
+    # np.asarray, not astype: the coat's arrays have the written types already, so no copy is made.
+    widths = np.asarray(coat.widths, np.float32)
     curves.CreateWidthsAttr(Vt.FloatArray.FromNumpy(widths))
     curves.SetWidthsInterpolation(UsdGeom.Tokens.vertex)
     if not animated:
@@ -66,7 +67,7 @@ def define_curves(stage: Usd.Stage, path: str, coat, mesh: TriMesh, *, st: np.nd
     # The type's name and colour are indexed primvars (one value per type, the type id of every
     # curve as the indices; SPEC §2.1: readers flatten them): a token per curve costs a registry
     # lookup per curve, the indices are a copy of hairTypeId.
-    type_id = Vt.IntArray.FromNumpy(coat.type_id.astype(np.int32))
+    type_id = Vt.IntArray.FromNumpy(np.asarray(coat.type_id, np.int32))
     _uniform_primvar(primvars, tokens.HAIR_TYPE, Sdf.ValueTypeNames.TokenArray,
                      Vt.TokenArray(list(coat.type_names)), indices=type_id)
     _uniform_primvar(primvars, tokens.HAIR_TYPE_ID, Sdf.ValueTypeNames.IntArray, type_id)
@@ -77,7 +78,7 @@ def define_curves(stage: Usd.Stage, path: str, coat, mesh: TriMesh, *, st: np.nd
     _uniform_primvar(primvars, tokens.ROOT_BARYCENTRIC, Sdf.ValueTypeNames.Float3Array,
                      Vt.Vec3fArray.FromNumpy(weights))
     _uniform_primvar(primvars, tokens.ROOT_DIRECTION, Sdf.ValueTypeNames.Vector3fArray,
-                     Vt.Vec3fArray.FromNumpy(coat.root_direction.astype(np.float32)))
+                     Vt.Vec3fArray.FromNumpy(np.asarray(coat.root_direction, np.float32)))
     _uniform_primvar(primvars, tokens.DISPLAY_COLOR, Sdf.ValueTypeNames.Color3fArray,
                      Vt.Vec3fArray.FromNumpy(np.asarray(coat.type_colors, dtype=np.float32)), indices=type_id)
     if st is not None:
