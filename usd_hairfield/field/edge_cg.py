@@ -19,17 +19,16 @@ from .split import SOLVE_THREADS, remove_group_means
 
 #: Relative residual of the scalar solves inside the preconditioner: looser costs more outer
 #: iterations than it saves in inner ones (1e-1 takes 19 where 1e-2 takes 11, for as many multigrid
-#: cycles in all; with the CG at 1e-5, 5e-2 moved directions by 2°), tighter costs more cycles per
-#: iteration.
-INNER_RTOL = 3e-2
-#: Relative residual of the CG itself. Against the CG run to 1e-7, on a 123k-edge sphere with every
-#: constraint kind the directions differ by 0.0007° (median) and 0.02° (max), invisible in a coat,
-#: for 9 iterations where 1e-7 takes 11 (130 multigrid cycles in all with the inner and start
-#: tolerances here, against 191): the outer iterations are most of an edge-constrained solve. 1e-5
-#: takes 7, but moves a torus's directions by 0.55° against the direct solve.
+#: cycles in all; 3e-2 saved cycles on a 123k-edge sphere but not on a 492k-edge one).
+INNER_RTOL = 1e-2
+#: Relative residual of the CG itself. Against the CG run to 1e-7, on spheres with every constraint
+#: kind the directions differ by 0.0003° / 0.001° (median) and 0.013° / 0.2° (max) at 123k / 492k
+#: edges, invisible in a coat, for 9 / 8 outer iterations where 1e-7 takes 11 / 10 (157 / 146
+#: multigrid-CG iterations inside the preconditioner, against 191 / 182). 1e-5 takes 7 but moves a
+#: torus's directions by 0.55° against the direct solve.
 EDGE_CG_RTOL = 1e-6
-#: ... and of the split that starts it: only a start, so looser than the CG's own (the CG's
-#: iteration count is the same from 1e-6).
+#: ... and of the split that starts it: only a start, so looser than the CG's own (from 1e-6 or
+#: 1e-4 the CG takes the same iterations at both sizes above; 1e-4 costs fewer start iterations).
 EDGE_CG_START_RTOL = 1e-4
 #: The preconditioner solves the harmonic forms exactly up to this many of them (finding each costs
 #: two scalar solves); beyond it they are left to the iteration.
