@@ -5,7 +5,8 @@ Run from the repository root with the project's interpreter::
     python benchmarks/run.py [--quick] [--only NAME ...] [--blender-python PATH] [--record]
 
 Benchmarks (``--only``): ``help``, ``table2`` (the paper's four examples, whole process and per
-stage), ``floor`` and ``blender`` (the mouse coat beside the floor and Blender, interleaved),
+stage), ``floor`` and ``blender`` (the mouse coat beside the floor and Blender's particle hair and
+Curves hair, interleaved),
 ``hairs`` (10k → 10M hairs on the mouse mesh), ``mesh`` (1k → 1.3M-face icospheres, 100k hairs),
 ``mesh-all`` (the two largest with vertex, face and edge constraints),
 ``jobs`` (``--jobs 1`` against ``--jobs 2``). Wall times are medians of repeated child processes;
@@ -126,8 +127,11 @@ def bench_mouse(report, args, work: Path) -> None:
                 "floor": [sys.executable, str(BENCH / "floor.py"), str(hairs), str(points),
                           str(work / "floor.usdc")]}
     if "blender" in args.only_set:
-        commands["blender"] = [args.blender_python, str(BENCH / "blender_hair.py"), str(MOUSE),
-                               str(MOUSE_HAIRS), str(work / "blender.usdc")]
+        # Blender 5.0's two hair systems: the legacy particles and the Curves object grown by the
+        # bundled "Generate Hair Curves" node group (the one its users pick today).
+        for name, script in (("blender particles", "blender_hair.py"), ("blender curves", "blender_curves.py")):
+            commands[name] = [args.blender_python, str(BENCH / script), str(MOUSE), str(MOUSE_HAIRS),
+                              str(work / f"{script}.usdc")]
     times: dict = {name: [] for name in commands}
     peaks: dict = {name: 0 for name in commands}
     for _ in range(repeat):
@@ -145,10 +149,11 @@ def bench_mouse(report, args, work: Path) -> None:
         med = statistics.median(runs)
         report.line(f"| {name} | {med:.2f} | {', '.join(f'{r:.2f}' for r in runs)} | "
                     f"{peaks[name] / 2**20:.0f} | {mine / med:.2f} |")
-    if "blender" in times:
-        report.line(f"\nBlender ÷ usdhair = {statistics.median(times['blender']) / mine:.2f} "
-                    "(target ≥ 2)")
-    report.line(f"usdhair ÷ floor = {mine / statistics.median(times['floor']):.2f} (target ≤ 4)")
+    report.line("")
+    for name, target in (("blender curves", "≥ 2"), ("blender particles", "≥ 4")):
+        if name in times:
+            report.line(f"{name} ÷ usdhair = {statistics.median(times[name]) / mine:.2f} (target {target})  ")
+    report.line(f"usdhair ÷ floor = {mine / statistics.median(times['floor']):.2f} (target ≤ 1.5)")
 
 
 def bench_hairs(report, args, work: Path) -> None:
