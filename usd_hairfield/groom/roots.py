@@ -67,7 +67,7 @@ def blue_noise_roots(density: DensityField, n: int, rng: np.random.Generator
     expected = density.area_mm2 * density.corner.mean(axis=1)
     blocks = _blocks(mesh, expected, n)
     wanted = allocate(n, [expected[b].sum() for b in blocks])
-    done_pos, done_radius, done_bounds, parts = [], [], [], []
+    done_pos, done_radius, parts = [], [], []
     for triangles, count, block_rng in zip(blocks, wanted, rng.spawn(len(blocks))):
         if count == 0:
             continue
@@ -75,12 +75,11 @@ def blue_noise_roots(density: DensityField, n: int, rng: np.random.Generator
                                   triangles)
         rho *= n / density.expected_hairs                                   # target hairs/mm²
         radius = RADIUS_FACTOR / np.sqrt(np.maximum(rho, 1e-300)) / density.mm_per_unit
-        fixed_pos, fixed_radius = _near(done_pos, done_radius, pos, 2.0 * radius.max(), done_bounds)
+        fixed_pos, fixed_radius = _near(done_pos, done_radius, pos, 2.0 * radius.max())
         kept = _dart_throw(pos, radius, fixed_pos, fixed_radius, int(count), block_rng)
         parts.append((tri[kept], bary[kept]))
         done_pos.append(pos[kept])
         done_radius.append(radius[kept])
-        done_bounds.append(_bounds(done_pos[-1]))
     if not parts:
         return np.zeros(0, dtype=np.int64), np.zeros((0, 3))
     return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
@@ -137,11 +136,10 @@ def _morton(cell: np.ndarray) -> np.ndarray:
     return code
 
 
-def _near(done_pos: list, done_radius: list, pos: np.ndarray, margin: float, bounds: list | None = None):
+def _near(done_pos: list, done_radius: list, pos: np.ndarray, margin: float):
     """The placed roots near ``pos``: those in a cube of ``_NEAR_CELLS`` × ``margin`` next to one
     holding a point of ``pos``, so that a block meets the shell of placed roots around it rather
-    than everything in its bounding box (blocks of a curled-up skin have big, overlapping boxes).
-    ``bounds``: the ``(low, high)`` corners of every placed block, if known."""
+    than everything in its bounding box (blocks of a curled-up skin have big, overlapping boxes)."""
     if not done_pos:
         return np.zeros((0, 3)), np.zeros(0)
     size = _NEAR_CELLS * margin
@@ -152,27 +150,14 @@ def _near(done_pos: list, done_radius: list, pos: np.ndarray, margin: float, bou
     offsets = (step[:, None, None] + dims[0] * (step[None, :, None] + dims[1] * step[None, None, :])).ravel()
     occupied = np.unique((np.unique(_cell_key(pos, low, size, dims))[:, None] + offsets).ravel())
     chosen_pos, chosen_radius = [], []
-    for placed, radius, (least, most) in zip(done_pos, done_radius, bounds or map(_bounds, done_pos)):
-        # Blocks are compact: most placed ones lie wholly outside the box, and skipping them by
-        # their bounds keeps a 10M coat's 20 blocks from scanning all earlier roots each (~k²).
-        if np.any(least > high) or np.any(most < low):
-            continue
+    for placed, radius in zip(done_pos, done_radius):
         inside = np.flatnonzero(_in_box(placed, low, high))
         key = _cell_key(placed[inside], low, size, dims)
         slot = np.minimum(np.searchsorted(occupied, key), len(occupied) - 1)
         inside = inside[occupied[slot] == key]
         chosen_pos.append(placed[inside])
         chosen_radius.append(radius[inside])
-    if not chosen_pos:
-        return np.zeros((0, 3)), np.zeros(0)
     return np.concatenate(chosen_pos), np.concatenate(chosen_radius)
-
-
-def _bounds(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(low, high)`` corners of the points' box (empty points: an inverted box no test meets)."""
-    if not len(points):
-        return np.full(3, np.inf), np.full(3, -np.inf)
-    return points.min(axis=0), points.max(axis=0)
 
 
 def _in_box(points: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
