@@ -137,7 +137,7 @@ def folded_sheet(n: int = 64, gap: float = 0.003, folded: bool = True) -> TriMes
     """A 2 × 1 grid plane of ``2n × n`` quads folded in half over x = 1, its halves ``gap`` apart
     (``folded=False``: the same sheet flat)."""
     sheet = grid_plane(2 * n, n, 2.0)
-    points = sheet.points[:, [0, 1, 2]] * [1.0, 0.5, 1.0]
+    points = sheet.points * [1.0, 0.5, 1.0]
     if folded:
         back = points[:, 0] > 1.0
         points[back, 0] = 2.0 - points[back, 0]
