@@ -19,6 +19,9 @@ COARSE_SIZE = 1500
 #: Jacobi sweeps before and after each coarse correction.
 SMOOTHING_SWEEPS = 2
 MAX_CG_ITERATIONS = 2000
+#: Solves this loose or looser run in single precision (the edge CG's inner solves, 1e-2): float32
+#: halves the memory traffic of every sparse product, which is what a V-cycle costs.
+SINGLE_PRECISION_RTOL = 1e-3
 
 
 class GroundedSolver:
@@ -29,8 +32,9 @@ class GroundedSolver:
     the group's rows sum to zero, so the grounded unknown ends up 0. ``points`` (k, 3) and ``spacing``
     (scene units) place the unknowns for the multigrid preconditioner.
 
-    ``solver(rhs, rtol) -> x``: CG preconditioned by a multigrid V-cycle; ``iterations`` is the CG's
-    count of the last solve (what the tests hold to).
+    ``solver(rhs, rtol) -> x``: CG preconditioned by a multigrid V-cycle, in single precision from
+    ``SINGLE_PRECISION_RTOL`` up (the hierarchy's float32 copy is made on the first such solve);
+    ``iterations`` is the CG's count of the last solve (what the tests hold to).
     """
 
     def __init__(self, A: sparse.csr_matrix, ground: np.ndarray, points: np.ndarray, spacing: float):
@@ -41,23 +45,32 @@ class GroundedSolver:
         shift = np.zeros(A.shape[0])
         shift[ground] = scale
         self.matrix = (A + sparse.diags(shift)).tocsr()
-        self.cycle = _multigrid(self.matrix, points, spacing)
-        self.precondition = LinearOperator(A.shape, matvec=self.cycle, dtype=np.float64)
+        self._hierarchy = _hierarchy(self.matrix, points, spacing)
+        self._double = (self.matrix, LinearOperator(A.shape, matvec=_v_cycle(*self._hierarchy, np.float64),
+                                                    dtype=np.float64))
+        self._single = None
         self.iterations = 0
 
     def __call__(self, rhs: np.ndarray, rtol: float) -> np.ndarray:
-        from scipy.sparse.linalg import cg
+        from scipy.sparse.linalg import LinearOperator, cg
 
+        if rtol < SINGLE_PRECISION_RTOL:
+            (matrix, precondition), dtype = self._double, np.float64
+        else:
+            if self._single is None:
+                self._single = (self.matrix.astype(np.float32), LinearOperator(
+                    self.matrix.shape, matvec=_v_cycle(*self._hierarchy, np.float32), dtype=np.float32))
+            (matrix, precondition), dtype = self._single, np.float32
         count = [0]
-        x, info = cg(self.matrix, rhs, rtol=rtol, maxiter=MAX_CG_ITERATIONS, M=self.precondition,
+        x, info = cg(matrix, np.asarray(rhs, dtype), rtol=rtol, maxiter=MAX_CG_ITERATIONS, M=precondition,
                      callback=lambda _: count.__setitem__(0, count[0] + 1))
         self.iterations = count[0]
         warn_unconverged(info)
-        return x
+        return x.astype(np.float64, copy=False)
 
 
-def _multigrid(A: sparse.csr_matrix, points: np.ndarray, spacing: float):
-    """A symmetric smoothed-aggregation V-cycle for ``A`` (a function rhs → approximate solution).
+def _hierarchy(A: sparse.csr_matrix, points: np.ndarray, spacing: float) -> tuple[list, tuple]:
+    """The levels ``(A, P, R, smoother)`` and the coarsest LU of a smoothed-aggregation hierarchy.
 
     Aggregates are the connected pieces of ``A``'s graph inside one cube of a grid three spacings
     wide (coarser levels triple it), so the hierarchy is built with a handful of vectorised sparse
@@ -68,7 +81,7 @@ def _multigrid(A: sparse.csr_matrix, points: np.ndarray, spacing: float):
     14 for two 82k-point shells). Split by the graph, every aggregate is a patch of one surface.
     """
     from scipy import sparse
-    from scipy.linalg import lu_factor, lu_solve
+    from scipy.linalg import lu_factor
 
     levels = []
     cell = 3.0 * spacing
@@ -97,11 +110,18 @@ def _multigrid(A: sparse.csr_matrix, points: np.ndarray, spacing: float):
         counts = np.bincount(aggregate, minlength=n_coarse)[:, None]
         points = (T.T @ points) / counts
         A = (P.T @ A @ P).tocsr()
-    coarse = lu_factor(A.toarray())
+    return levels, lu_factor(A.toarray())
+
+
+def _v_cycle(levels: list, coarse: tuple, dtype):
+    """The symmetric V-cycle of a hierarchy in ``dtype`` (a function rhs → approximate solution)."""
+    from scipy.linalg import lu_solve
+
+    levels = [tuple(part.astype(dtype, copy=False) for part in level) for level in levels]
 
     def cycle(b: np.ndarray, level: int = 0) -> np.ndarray:
         if level == len(levels):
-            return lu_solve(coarse, b)
+            return lu_solve(coarse, b).astype(dtype, copy=False)
         A, P, R, smoother = levels[level]
         x = smoother * b
         for _ in range(SMOOTHING_SWEEPS - 1):
