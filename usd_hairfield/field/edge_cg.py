@@ -19,14 +19,17 @@ from .split import SOLVE_THREADS, remove_group_means
 
 #: Relative residual of the scalar solves inside the preconditioner: looser costs more outer
 #: iterations than it saves in inner ones (1e-1 takes 19 where 1e-2 takes 11, for as many multigrid
-#: cycles in all).
+#: cycles in all; 3e-2 saved cycles on a 123k-edge sphere but not on a 492k-edge one).
 INNER_RTOL = 1e-2
-#: Relative residual of the CG itself: against the direct solve the directions then differ by
-#: 0.001° (median) and 0.07° (max) on a 123k-edge sphere, invisible in a coat.
-EDGE_CG_RTOL = 1e-7
-#: ... and of the split that starts it: only a start, so looser than the split's own (the CG's
-#: iteration count is the same).
-EDGE_CG_START_RTOL = 1e-6
+#: Relative residual of the CG itself. Against the CG run to 1e-7, on spheres with every constraint
+#: kind the directions differ by 0.0003° / 0.001° (median) and 0.013° / 0.2° (max) at 123k / 492k
+#: edges, invisible in a coat, for 9 / 8 outer iterations where 1e-7 takes 11 / 10 (157 / 146
+#: multigrid-CG iterations inside the preconditioner, against 191 / 182). 1e-5 takes 7 but moves a
+#: torus's directions by 0.55° against the direct solve.
+EDGE_CG_RTOL = 1e-6
+#: ... and of the split that starts it: only a start, so looser than the CG's own (from 1e-6 or
+#: 1e-4 the CG takes the same iterations at both sizes above; 1e-4 costs fewer start iterations).
+EDGE_CG_START_RTOL = 1e-4
 #: The preconditioner solves the harmonic forms exactly up to this many of them (finding each costs
 #: two scalar solves); beyond it they are left to the iteration.
 MAX_HARMONIC_FORMS = 16
