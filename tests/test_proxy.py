@@ -198,24 +198,35 @@ def _mouse_plan(hairs: int):
 def test_the_proxy_of_a_2_million_hair_coat_costs_its_own_hairs_not_a_second_coat():
     import tracemalloc
 
-    from usd_hairfield.groom.coat import grow_chunk, grow_proxy
+    from usd_hairfield.groom.coat import grow_chunk
+    from usd_hairfield.groom.proxy import ProxyGatherer
 
     job, solved = _mouse_plan(2_000_000)
     mesh, field, plan = job.source.mesh, solved.tangent_field, solved.plan
     assert plan.n_hairs == 2_000_000 and len(plan.proxy_index) == 50_000
-    sample = grow_chunk(mesh, field, plan, 0, 100_000)
-    coat_bytes = _nbytes(sample) * plan.n_hairs / sample.n_hairs
-    del sample
-    tracemalloc.start()
-    try:
-        proxy = grow_proxy(mesh, field, plan)
-        peak = tracemalloc.get_traced_memory()[1]
-    finally:
-        tracemalloc.stop()
+    chunk = 250_000
+
+    def peak_of_growing(gatherer):
+        tracemalloc.start()
+        try:
+            for start in range(0, plan.n_hairs, chunk):   # as the pipeline writes them: one at a time
+                coat = grow_chunk(mesh, field, plan, start, start + chunk)
+                if gatherer is not None:
+                    gatherer.take(coat, start)
+                del coat
+            return tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+
+    alone = peak_of_growing(None)
+    gatherer = ProxyGatherer(plan.proxy_index, plan.n_hairs)
+    with_proxy = peak_of_growing(gatherer)
+    proxy = gatherer.proxy()
+    coat_bytes = _nbytes(grow_chunk(mesh, field, plan, 0, chunk)) * plan.n_hairs / chunk
     assert proxy.n_hairs == 50_000
-    # Growing the proxy holds its own 50,000 hairs and their temporaries: a few per cent of the
-    # coat (270 MiB of arrays here; 26 MiB measured), never a second coat.
-    assert peak < 0.1 * coat_bytes, (peak, coat_bytes)
+    # Gathered chunk by chunk, the proxy adds its own hairs to the peak of growing the coat, never
+    # a second coat (its hairs are 2.5 % of the coat's: 7 MiB of 280).
+    assert with_proxy - alone < 0.05 * coat_bytes, (with_proxy, alone, coat_bytes)
     assert _nbytes(proxy) < 0.04 * coat_bytes
 
 
@@ -223,7 +234,7 @@ def _nbytes(coat) -> int:
     return sum(v.nbytes for v in vars(coat).values() if isinstance(v, np.ndarray))
 
 
-def test_every_hair_is_grown_once_and_the_proxy_once_more(tmp_path, monkeypatch):
+def test_every_hair_is_grown_once_and_the_proxy_is_gathered_from_them(tmp_path, monkeypatch):
     from usd_hairfield.groom import coat as groom_coat
     from usd_hairfield.io import hair_prim
 
@@ -237,7 +248,7 @@ def test_every_hair_is_grown_once_and_the_proxy_once_more(tmp_path, monkeypatch)
     monkeypatch.setattr(groom_coat, "grow_hairs", counting)
     monkeypatch.setattr(hair_prim, "CHUNK_HAIRS", 2500)
     _sphere(tmp_path, proxy_hairs=PROXY)
-    assert sum(grown) == HAIRS + PROXY
+    assert sum(grown) == HAIRS
     grown.clear()
     (tmp_path / "small").mkdir()
     _sphere(tmp_path / "small", count=300)          # its own proxy: grown once in all

@@ -1,9 +1,9 @@
 """The groom stage: roots, hair types and hair curves on a triangle mesh (plain numpy, no ``pxr``).
 
 ``plan_coat`` decides everything that is cheap per hair (where each root is, its type and region);
-``grow_chunk`` turns any range of the plan into curves, ``grow_proxy`` the plan's viewport proxy
+``grow_chunk`` turns any range of the plan into curves; the viewport proxy takes its hairs from them
 (:mod:`.proxy`). A hair's curve depends only on the plan and its index, so growing ``[0, h)`` at once
-or in pieces gives the same bytes, and a proxy hair is the coat's hair.
+or in pieces gives the same bytes.
 """
 
 from __future__ import annotations
@@ -192,13 +192,6 @@ def grow_chunk(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, start:
     """The curves of hairs ``[start, stop)`` of the plan."""
     start, stop = max(0, int(start)), min(plan.n_hairs, int(stop))
     return grow_hairs(mesh, field, plan, np.arange(start, max(start, stop), dtype=np.int64))
-
-
-def grow_proxy(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan) -> Coat | None:
-    """The plan's viewport proxy: its hairs grown as in the coat, widths scaled; None for no proxy."""
-    if plan.proxy_index is None:
-        return None
-    return proxy_coat(grow_hairs(mesh, field, plan, plan.proxy_index), plan.n_hairs)
 
 
 def grow_hairs(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, index: np.ndarray) -> Coat:

@@ -3,9 +3,10 @@
 The proxy's hairs are chosen before any hair grows, the way the roots themselves were: a seeded
 white-noise pick of ``CANDIDATES_PER_HAIR`` candidates per proxy hair among the planned roots (so
 they follow the density), thinned by dart throwing with the spacing of the proxy's own density
-(``proxy_hairs / hairs`` of the coat's) to exactly the asked number. Each proxy hair is then grown
-once, exactly as in the full coat (a hair's curve depends only on the plan and its index), so a
-2-million-hair coat's proxy never needs the coat in memory; only its widths are scaled, by
+(``proxy_hairs / hairs`` of the coat's) to exactly the asked number. The proxy's hairs are then
+taken from each chunk of the coat as it is grown (:class:`ProxyGatherer`: the same points, never
+grown twice), so a 2-million-hair coat's proxy never needs the coat in memory; only its widths are
+scaled, by
 ``hairs / proxy hairs``, so that the proxy covers the skin about as much as the coat (a hair covers
 about its length × its width).
 """
@@ -16,6 +17,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..ragged import ragged_arange
 from .density import DensityField
 from .roots import CANDIDATES_PER_HAIR, RADIUS_FACTOR, _dart_throw
 
@@ -51,3 +53,47 @@ def proxy_coat(coat, n_hairs: int):
     """The grown proxy hairs ``coat`` of a coat of ``n_hairs``, widths scaled to cover as much skin."""
     scale = n_hairs / max(coat.n_hairs, 1)
     return replace(coat, widths=(coat.widths * np.float32(scale)).astype(np.float32))
+
+
+#: Fields of a ``groom.Coat`` with one value per curve point; the others (but the names and colours
+#: shared by every chunk) have one per hair.
+_POINT_FIELDS = ("points", "widths")
+_SHARED_FIELDS = ("type_names", "type_colors", "region_names")
+
+
+def select_hairs(coat, local: np.ndarray):
+    """The hairs ``local`` ((k,) ascending int indices into the chunk) of a ``groom.Coat``."""
+    counts = coat.curve_vertex_counts
+    first = np.cumsum(counts, dtype=np.int64) - counts
+    run, offset = ragged_arange(counts[local])
+    points = first[local][run] + offset
+    return replace(coat, **{name: getattr(coat, name)[points if name in _POINT_FIELDS else local]
+                            for name in coat.__dataclass_fields__ if name not in _SHARED_FIELDS})
+
+
+class ProxyGatherer:
+    """Collects the proxy's hairs from the coat's chunks as they are grown, in the coat's order.
+
+    ``take(coat, start)`` after each chunk ``[start, start + coat.n_hairs)``; ``proxy()`` once all
+    are taken: the proxy coat, widths scaled (:func:`proxy_coat`), None when the plan has none.
+    """
+
+    def __init__(self, proxy_index: np.ndarray | None, n_hairs: int):
+        self.index, self.n_hairs, self.pieces = proxy_index, n_hairs, []
+
+    def take(self, coat, start: int) -> None:
+        if self.index is None:
+            return
+        low, high = np.searchsorted(self.index, [start, start + coat.n_hairs])
+        if high - low == coat.n_hairs:      # a coat no larger than its proxy is its own proxy
+            self.pieces.append(coat)
+        elif high > low:
+            self.pieces.append(select_hairs(coat, self.index[low:high] - start))
+
+    def proxy(self):
+        if self.index is None or not self.pieces:
+            return None
+        first = self.pieces[0]
+        joined = first if len(self.pieces) == 1 else replace(first, **{name: np.concatenate([getattr(p, name) for p in self.pieces])
+                                   for name in first.__dataclass_fields__ if name not in _SHARED_FIELDS})
+        return proxy_coat(joined, self.n_hairs)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Iterable, Protocol
+from typing import Callable, Iterable, Protocol
 
 import numpy as np
 from pxr import Sdf, Usd, UsdGeom
@@ -67,7 +67,8 @@ class MeshHair:
     chunks : ``(curves prim name, groom.Coat)`` in the order of :func:`chunk_ranges`; grown lazily,
         so that only one chunk is in memory at a time.
     direction_map : bake the mesh's direction map so, or None for none.
-    proxy : the viewport proxy (a ``groom.Coat`` of some of the same hairs, widths scaled), or None.
+    proxy : None for no viewport proxy, else a function giving it (a ``groom.Coat`` of some of the
+        same hairs, widths scaled) once every chunk has been written: it is gathered from them.
     comb_paths : the comb strokes laid on the skin, (k, 3) polylines (drawn by the guides).
     """
 
@@ -76,7 +77,7 @@ class MeshHair:
     tangent_field: TangentField | None
     chunks: Iterable
     direction_map: DirectionMapRequest | None = None
-    proxy: object | None = None
+    proxy: Callable[[], object] | None = None
     comb_paths: tuple = ()
 
 
@@ -124,7 +125,7 @@ def author_hair(stage: Usd.Stage, hair: MeshHair, motion: CurvesMotion) -> Autho
                                                              minlength=len(coat.type_names))):
             hairs_per_type[type_name] = hairs_per_type.get(type_name, 0) + int(n)
     if proxy_path is not None:
-        _hair_curves(prim, proxy_path, hair.proxy, source, motion).CreatePurposeAttr(UsdGeom.Tokens.proxy)
+        _hair_curves(prim, proxy_path, hair.proxy(), source, motion).CreatePurposeAttr(UsdGeom.Tokens.proxy)
     if hair.tangent_field is not None:
         guides = field_guides(source.mesh, hair.tangent_field.vertex_vectors,
                               hair.tangent_field.vertex_normals, hair.constraints, hair.comb_paths)

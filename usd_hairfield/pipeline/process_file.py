@@ -7,7 +7,7 @@ import os
 from pathlib import Path
 
 from ..errors import HairFieldError, InputError
-from ..groom.coat import grow_proxy
+from ..groom.proxy import ProxyGatherer
 from ..groom.request import METHODS
 from ..io import layers
 from ..io.provenance import refuse_own_output
@@ -94,25 +94,24 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
 def _mesh_hair(job: MeshJob, mesh: SolvedMesh, opts: ProcessOptions, jobs: int, hair_path: Path,
                bar: Progress, runner) -> MeshHair:
     """What ``io`` authors for one mesh: its coat grown lazily, chunk by chunk, as it is written (on
-    ``runner``'s workers when there is one), and its proxy grown once from the plan (never from the
-    coat: the coat is never whole in memory)."""
+    ``runner``'s workers when there is one), and its proxy's hairs taken from each chunk on the way
+    (never grown twice, and the coat is never whole in memory)."""
     plan = mesh.plan
     ranges = chunk_ranges(plan.n_hairs)
     coats = grow_chunks(job.source.mesh, mesh.tangent_field, plan, [(a, b) for _, a, b in ranges], jobs,
                         runner)
-    if plan.proxy_index is not None and len(ranges) == 1 and len(plan.proxy_index) == plan.n_hairs:
-        coats = [next(coats)]   # a small coat is its own proxy: grown once
-        proxy = coats[0]
-    else:
-        proxy = grow_proxy(job.source.mesh, mesh.tangent_field, plan)
+    gatherer = ProxyGatherer(plan.proxy_index, plan.n_hairs)
     bake = opts.bake_maps or job.source.params.bake_direction_map
     direction_map = DirectionMapRequest(hair_path.parent, opts.map_format, opts.make_tx) if bake else None
-    return MeshHair(job.source, job.constraints, mesh.tangent_field, _advancing(coats, ranges, bar),
-                    direction_map, proxy, job.combs.paths if job.combs else ())
+    return MeshHair(job.source, job.constraints, mesh.tangent_field, _advancing(coats, ranges, bar, gatherer),
+                    direction_map, gatherer.proxy if plan.proxy_index is not None else None,
+                    job.combs.paths if job.combs else ())
 
 
-def _advancing(coats, ranges: list, bar: Progress):
-    """``(curves prim name, coat)`` of every chunk; the progress display advances once one is written."""
+def _advancing(coats, ranges: list, bar: Progress, gatherer: ProxyGatherer):
+    """``(curves prim name, coat)`` of every chunk; the proxy takes its hairs from each, and the
+    progress display advances once one is written."""
     for coat, (name, start, stop) in zip(coats, ranges):
+        gatherer.take(coat, start)
         yield name, coat
         bar.advance(stop - start)
