@@ -79,18 +79,22 @@ def with_count(source: Path, count: int, target: Path) -> Path:
     return target
 
 
-def coat_size(hair_layer: Path) -> tuple[int, int]:
-    """``(curves, points)`` of a hair layer, read in a child so this process never imports pxr."""
+def coat_size(hair_layer: Path) -> tuple[int, int, int]:
+    """``(hairs of the coats, curves written, points written)`` of a hair layer: the viewport proxies
+    (purpose proxy) are written too but are not more hairs. Read in a child so this process never
+    imports pxr."""
     code = ("import sys; from pxr import Usd, UsdGeom\n"
-            "s = Usd.Stage.Open(sys.argv[1]); h = p = 0\n"
+            "s = Usd.Stage.Open(sys.argv[1]); h = c = p = 0\n"
             "for prim in s.TraverseAll():\n"
-            "    c = UsdGeom.BasisCurves(prim)\n"
-            "    if c and prim.GetName().startswith('curves'):\n"
-            "        h += len(c.GetCurveVertexCountsAttr().Get()); p += len(c.GetPointsAttr().Get())\n"
-            "print(h, p)")
+            "    curves = UsdGeom.BasisCurves(prim)\n"
+            "    if curves and prim.GetName().startswith('curves'):\n"
+            "        n = len(curves.GetCurveVertexCountsAttr().Get()); c += n\n"
+            "        h += 0 if curves.GetPurposeAttr().Get() == UsdGeom.Tokens.proxy else n\n"
+            "        p += len(curves.GetPointsAttr().Get())\n"
+            "print(h, c, p)")
     _, _, out = measured([sys.executable, "-c", code, str(hair_layer)])
-    curves, points = out.split()
-    return int(curves), int(points)
+    hairs, curves, points = out.split()
+    return int(hairs), int(curves), int(points)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -110,7 +114,7 @@ def bench_table2(report, args, work: Path) -> None:
         wall, _ = median_of(usdhair("process", source, "-o", out), 1 if args.quick else 3)
         _, _, line = measured([sys.executable, str(BENCH / "stages.py"), str(source), str(out)])
         stages = json.loads(line)
-        hairs, _ = coat_size(out)
+        hairs, _, _ = coat_size(out)
         report.line(f"| {stem} | {hairs:,} | {wall:.2f} | {paper} | {paper / wall:.0f}× | "
                     + " | ".join(f"{stages[k]:.2f}" for k in
                                  ("import", "read", "field", "plan", "grow", "write", "save"))
@@ -122,9 +126,9 @@ def bench_mouse(report, args, work: Path) -> None:
     repeat = 3 if args.quick else max(5, args.repeat)
     out = work / "mouse.hair.usdc"
     measured(usdhair("process", MOUSE, "-o", out))          # warm-up, and the coat's sizes
-    hairs, points = coat_size(out)
+    hairs, curves, points = coat_size(out)
     commands = {"usdhair": usdhair("process", MOUSE, "-o", out),
-                "floor": [sys.executable, str(BENCH / "floor.py"), str(hairs), str(points),
+                "floor": [sys.executable, str(BENCH / "floor.py"), str(curves), str(points),
                           str(work / "floor.usdc")]}
     if "blender" in args.only_set:
         # Blender 5.0's two hair systems: the legacy particles and the Curves object grown by the
@@ -140,8 +144,8 @@ def bench_mouse(report, args, work: Path) -> None:
             times[name].append(wall)
             peaks[name] = max(peaks[name], peak)
     mine = statistics.median(times["usdhair"])
-    report.line(f"Mouse coat ({hairs:,} hairs, {points:,} points), {repeat} interleaved runs each, "
-                "whole processes:")
+    report.line(f"Mouse coat ({hairs:,} hairs; with its viewport proxy {curves:,} curves and {points:,} "
+                f"points written, which the floor writes too), {repeat} interleaved runs each, whole processes:")
     report.line("")
     report.line("| process | median (s) | runs (s) | peak RSS (MiB) | usdhair ÷ this |")
     report.line("|---|---:|---|---:|---:|")
