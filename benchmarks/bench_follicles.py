@@ -2,10 +2,11 @@
 
 Run from the repository root: ``python benchmarks/bench_follicles.py [--pattern follicles|blueNoise]``
 processes a copy of ``examples/paper/kappa3_mouse.usda`` with that ``hairfield:rootPattern`` in a
-temporary folder. Compare the two whole processes in turn with::
+temporary folder. Compare the two whole processes in turn (A B A B …, the ratio pair by pair), e.g.
+with hyperfine::
 
-    farm-bench --vs 'python benchmarks/bench_follicles.py --pattern blueNoise' -- \\
-        python benchmarks/bench_follicles.py --pattern follicles
+    hyperfine -w 1 -r 9 'python benchmarks/bench_follicles.py --pattern blueNoise' \\
+        'python benchmarks/bench_follicles.py --pattern follicles'
 """
 
 from __future__ import annotations
