@@ -243,8 +243,8 @@ def grow_hairs(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, index:
                          one_size=request.method == "field" and request.root_pattern == tokens.ROOT_PATTERN_FOLLICLES)
     lift = np.radians(request.lift_angle)
     # The control experiment keeps its straight hairs: the wind does not follow the skin.
-    skin = None if request.method == "wind" else skin_of(mesh, field, plan, tri, bary, root, direction,
-                                                         normal, table, lift)
+    skin = (skin_of(mesh, field, plan, tri, bary, root, direction, normal, table, lift)
+            if request.method != "wind" and grows_over_skin(mesh, plan, table, lift) else None)
     points, counts, widths = grow_shapes(root, direction, normal, type_id, index, plan.salt, table,
                                          lift, skin)
     return Coat(points=points, curve_vertex_counts=counts, widths=widths, type_id=type_id,
@@ -253,6 +253,22 @@ def grow_hairs(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, index:
                 root_triangle=tri, root_barycentric=bary,
                 root_direction=direction.astype(np.float32), region_id=plan.region_id[index],
                 region_names=plan.region_names)
+
+
+def grows_over_skin(mesh: TriMesh, plan: CoatPlan, table: TypeTable, lift: float) -> bool:
+    """Whether the coat is grown against the skin (streamlines where needed, the clearance pass).
+
+    A coat under gravity is, and so is one whose longest hair reaches farther than the clearance
+    pass checks (five typical edges of the mesh, :func:`.streamlines.checked_length`). Shorter coats
+    keep the straight shapes drawn in their root's frame, byte for byte: on the mouse at
+    ``lengthScale`` 1 the walk moved 8 % of the hairs (median displacement 0) for a fifth more of
+    the whole process's time (``benchmarks/RESULTS.md``).
+    """
+    if plan.request.gravity > 0:
+        return True
+    present = np.bincount(plan.type_id, minlength=len(plan.types)) > 0
+    reach, _ = coat_reach(table, present, lift)
+    return reach > checked_length(mesh)
 
 
 def skin_of(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, tri: np.ndarray, bary: np.ndarray,
