@@ -33,7 +33,7 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "paper"
 PINNED_HAIR_LAYERS = {
     "kappa0_plane": "d66a8880929ba0bb529f9c3b74e9ab623153b4fb70bb744872b6dd26f517294f",
     "kappa1_icosphere": "ff53b3b5ca9449bf184d89ead8770a6ae5e2e4ee3f4c767a9aaa76bee439d0db",
-    "kappa2_sphere": "09add1b52fc3e145ac57490813bc55482987ccf248a6f5afb2002785f5be7133",
+    "kappa2_sphere": "a6106e30adee15c96dab37f434e6ecb64295cd909ca3303ea0fb71fcec3fef60",
     "kappa3_mouse": "b367b6e449eac3d0792fedf07eed7be6861c977a2d09d5b740fedf9c9ebf28cd",
     "regions_maps_guides": "0c40102fa9e5d29e2b2844181a5cab7d159cab178a295691aaf2937fa69aa16a",
 }

@@ -113,7 +113,7 @@ def test_hair_field_api_preset_tokens_and_output_relationship(registry):
         tokens.PRESET_TOKENS
     assert definition.GetRelationshipDefinition(tokens.OUTPUT)
     assert definition.GetRelationshipDefinition(tokens.COMBS)
-    assert len(definition.GetPropertyNames()) == 21
+    assert len(definition.GetPropertyNames()) == 22
 
 
 def test_region_and_hair_type_properties(registry, stage):

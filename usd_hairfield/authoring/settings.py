@@ -14,7 +14,8 @@ def apply_hair_field(mesh_prim: Usd.Prim, *, preset: str | None = None, count: i
                      seed: int | None = None, edge_weight: float | None = None,
                      comb_weight: float | None = None,
                      lift_angle: float | None = None, length_scale: float | None = None,
-                     region_blend: float | None = None, bake_direction_map: bool | None = None,
+                     region_blend: float | None = None, gravity: float | None = None,
+                     bake_direction_map: bool | None = None,
                      direction_map_resolution: int | None = None, root_pattern: str | None = None,
                      proxy_hairs: int | None = None, density: float | None = None,
                      density_map: str | None = None) -> Usd.Prim:
@@ -31,6 +32,7 @@ def apply_hair_field(mesh_prim: Usd.Prim, *, preset: str | None = None, count: i
     lift_angle : angle between skin and the first segment of a hair, degrees in (0, 90].
     length_scale : factor on every hair length (> 0).
     region_blend : width of density blending across region borders, scene units (>= 0).
+    gravity : how far long hair hangs towards −upAxis, 0 (none) to 1 (it hangs).
     bake_direction_map, direction_map_resolution : bake the direction map, its size in texels.
     root_pattern : how roots are placed, ``blueNoise`` or ``follicles`` (reaction–diffusion waves).
     proxy_hairs : hairs in the viewport proxy, at most (0 = no proxy; SPEC §13).
@@ -50,8 +52,7 @@ def apply_hair_field(mesh_prim: Usd.Prim, *, preset: str | None = None, count: i
     prim = mesh_prim
     checked_mesh(prim)
     given = dict(preset=preset, count=count, seed=seed, edge_weight=edge_weight, comb_weight=comb_weight,
-                 lift_angle=lift_angle,
-                 length_scale=length_scale, region_blend=region_blend,
+                 lift_angle=lift_angle, length_scale=length_scale, region_blend=region_blend, gravity=gravity,
                  bake_direction_map=bake_direction_map, direction_map_resolution=direction_map_resolution,
                  root_pattern=root_pattern, proxy_hairs=proxy_hairs)
     values = {rules.FIELD_SETTINGS[key].name: rules.FIELD_SETTINGS[key].check(value, prim=where(prim))

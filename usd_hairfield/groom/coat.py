@@ -25,7 +25,11 @@ from .proxy import proxy_coat, proxy_subset
 from .request import CoatRequest, check_request
 from .roots import blue_noise_roots, white_noise_roots
 from .sampling import allocate
-from .shapes import TypeTable, grow_shapes
+from .reach import face_lean, reach_table
+from .clearance import face_grid
+from .shapes import LAID_SEGMENTS, PIECE_JITTER, SIZE_CUT, TypeTable, grow_shapes
+from .skin import skin_walk
+from .streamlines import Skin, checked_length, walk_moves
 
 
 class FieldSampler(Protocol):
@@ -138,7 +142,7 @@ def plan_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -
         types = (straight_type(types),)
     asked = estimate_hairs(mesh, request)
     n = capped_hairs(asked, request)
-    check_budget(n, request, types)
+    check_budget(n, request, types, lambda: streamline_shares(mesh, request, types))
 
     # spawn(5)'s first four children are spawn(4)'s: the proxy's seed leaves the coat as it was.
     roots_seed, probe_seed, type_seed, salt_seed, proxy_seed = np.random.SeedSequence(
@@ -163,6 +167,32 @@ def plan_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -
     proxy = (proxy_subset(density, tri, bary, request.proxy_hairs, np.random.default_rng(proxy_seed))
              if request.proxy_hairs > 0 else None)
     return CoatPlan(request, types, tri, bary, type_id, region_id, region_area, salt, normals, proxy, asked)
+
+
+def streamline_shares(mesh: TriMesh, request: CoatRequest, types: tuple[HairType, ...]) -> np.ndarray:
+    """(T,) an upper bound of the share of each type's hairs grown as streamlines: all under
+    gravity; otherwise the area share of the triangles where its longest hair is longer than a
+    straight one may be somewhere (the coat's reach table, which growing reuses). 0 for the wind."""
+    if request.method == "wind":
+        return np.zeros(len(types))
+    if request.gravity > 0.0:
+        return np.ones(len(types))
+    table = TypeTable.of(types, request.mm_per_unit, request.length_scale)
+    longest = table.length_mean + SIZE_CUT * table.length_std_dev
+    present = np.array([t.fraction > 0.0 for t in types])
+    reach, rise = coat_reach(table, present, np.radians(request.lift_angle))
+    least = reach_table(mesh, reach, rise).least
+    area = row_norms(np.cross(*(mesh.points[mesh.triangles[:, k]] - mesh.points[mesh.triangles[:, 0]]
+                                for k in (1, 2))))
+    return np.array([area[least < length].sum() for length in longest]) / max(area.sum(), 1e-300)
+
+
+def coat_reach(table: TypeTable, present: np.ndarray, lift: float) -> tuple[float, float]:
+    """The reach table's key of a coat: the longest hair its types ``present`` can draw (scene
+    units) and their lowest line (radians)."""
+    reach = float(np.max((table.length_mean + SIZE_CUT * table.length_std_dev)[present], initial=0.0))
+    rise = lift - 0.5 * float(np.max(np.minimum(table.droop, lift)[present], initial=0.0))
+    return reach, rise
 
 
 def allocate_types(types: tuple[HairType, ...], region_id: np.ndarray, region_names: tuple[str, ...],
@@ -211,14 +241,53 @@ def grow_hairs(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, index:
     type_id = plan.type_id[index]
     table = TypeTable.of(plan.types, request.mm_per_unit, request.length_scale,
                          one_size=request.method == "field" and request.root_pattern == tokens.ROOT_PATTERN_FOLLICLES)
+    lift = np.radians(request.lift_angle)
+    # The control experiment keeps its straight hairs: the wind does not follow the skin.
+    skin = (skin_of(mesh, field, plan, tri, bary, root, direction, normal, table, lift)
+            if request.method != "wind" and grows_over_skin(mesh, plan, table, lift) else None)
     points, counts, widths = grow_shapes(root, direction, normal, type_id, index, plan.salt, table,
-                                         np.radians(request.lift_angle))
+                                         lift, skin)
     return Coat(points=points, curve_vertex_counts=counts, widths=widths, type_id=type_id,
                 type_names=plan.type_names,
                 type_colors=np.array([t.color for t in plan.types], dtype=np.float32),
                 root_triangle=tri, root_barycentric=bary,
                 root_direction=direction.astype(np.float32), region_id=plan.region_id[index],
                 region_names=plan.region_names)
+
+
+def grows_over_skin(mesh: TriMesh, plan: CoatPlan, table: TypeTable, lift: float) -> bool:
+    """Whether the coat is grown against the skin (streamlines where needed, the clearance pass).
+
+    A coat under gravity is, and so is one whose longest hair reaches farther than the clearance
+    pass checks (five typical edges of the mesh, :func:`.streamlines.checked_length`). Shorter coats
+    keep the straight shapes drawn in their root's frame, byte for byte: on the mouse at
+    ``lengthScale`` 1 the walk moved 8 % of the hairs (median displacement 0) for a fifth more of
+    the whole process's time (``benchmarks/RESULTS.md``).
+    """
+    if plan.request.gravity > 0:
+        return True
+    present = np.bincount(plan.type_id, minlength=len(plan.types)) > 0
+    reach, _ = coat_reach(table, present, lift)
+    return reach > checked_length(mesh)
+
+
+def skin_of(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, tri: np.ndarray, bary: np.ndarray,
+            root: np.ndarray, direction: np.ndarray, normal: np.ndarray, table: TypeTable,
+            lift: float) -> Skin:
+    """The :class:`Skin` a chunk's hairs are drawn against; its reach table is the coat's (the
+    longest hair its types can draw, their lowest line: of the types it has) whatever the chunk."""
+    present = np.bincount(plan.type_id, minlength=len(plan.types)) > 0
+    reach, rise = coat_reach(table, present, lift)
+    down = normalize_rows(np.asarray(plan.request.down, dtype=np.float64)[None])[0]
+    # The last pass's cells hold a streamline's longest segment (its pieces' jitter at the extremes)
+    # and the thickest hair's radius; a coat with no hair as long as the pass checks needs none.
+    radius = 0.5 * float(np.max((table.diameter_mean + SIZE_CUT * table.diameter_std_dev)[present], initial=0.0))
+    longest = reach * (1.0 + PIECE_JITTER) / (1.0 - PIECE_JITTER) / LAID_SEGMENTS
+    checked = checked_length(mesh)
+    faces = face_grid(mesh, longest + radius) if reach > checked else None
+    return Skin(mesh, field, tri, bary, root, direction, normal, reach_table(mesh, reach, rise), down,
+                float(plan.request.gravity), walk_moves(mesh, reach / LAID_SEGMENTS),
+                face_lean(mesh, field, skin_walk(mesh).face_normal), faces, checked)
 
 
 def grow_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -> Coat:

@@ -14,10 +14,14 @@ same in whatever chunk it is grown.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .presets import HairType
+
+if TYPE_CHECKING:
+    from .streamlines import Skin
 
 #: How much a piece's length varies between pieces of one hair (± fraction of the mean).
 PIECE_JITTER = 0.3
@@ -70,16 +74,19 @@ class TypeTable:
                    MIN_WIDTH_UM * diameter, one_size)
 
 
-def segments_per_piece(pieces: np.ndarray) -> np.ndarray:
-    """Segments each piece gets so that a hair has at least ``MIN_SEGMENTS`` segments."""
-    return np.maximum(1, (MIN_SEGMENTS + pieces - 1) // pieces)
+def segments_per_piece(pieces: np.ndarray, least: int = MIN_SEGMENTS) -> np.ndarray:
+    """Segments each piece gets so that a hair has at least ``least`` segments."""
+    return np.maximum(1, (least + pieces - 1) // pieces)
 
 
-def mean_points_per_hair(types: tuple[HairType, ...]) -> float:
-    """Share-weighted mean number of curve points per hair of these types."""
+def mean_points_per_hair(types: tuple[HairType, ...], laid: np.ndarray | None = None) -> float:
+    """Share-weighted mean number of curve points per hair of these types, of which the shares
+    ``laid`` ((T,), 0 for none) are streamlines (at least ``LAID_SEGMENTS`` segments)."""
     shares = np.array([t.fraction for t in types], dtype=np.float64)
-    points = [np.mean(1 + (p := np.arange(t.bends, t.bends_max + 1) + 1) * segments_per_piece(p))
-              for t in types]
+    laid = np.zeros(len(types)) if laid is None else np.asarray(laid, dtype=np.float64)
+    points = [(1.0 - share) * np.mean(1 + (p := np.arange(t.bends, t.bends_max + 1) + 1) * segments_per_piece(p))
+              + share * np.mean(1 + p * segments_per_piece(p, LAID_SEGMENTS))
+              for t, share in zip(types, laid)]
     return float(shares @ points / shares.sum()) if shares.sum() > 0 else float(np.mean(points))
 
 
@@ -127,7 +134,7 @@ def _size(mean: np.ndarray, std: np.ndarray, salt: int, hair: np.ndarray, stream
 
 
 def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, type_id: np.ndarray,
-                hair: np.ndarray, salt: int, table: TypeTable, lift: float
+                hair: np.ndarray, salt: int, table: TypeTable, lift: float, skin: "Skin | None" = None
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Polylines of hairs.
 
@@ -140,6 +147,9 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
     salt : the plan's random salt.
     table : per-type parameters.
     lift : radians between the skin and the first segment.
+    skin : where given, the hairs it picks are grown over it as streamlines
+        (:class:`.streamlines.Skin`, at least ``LAID_SEGMENTS`` segments each), and the others drawn
+        in their root's frame clear their root's face; without it every hair is drawn in its frame.
 
     Returns
     -------
@@ -147,15 +157,120 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
     counts : (h,) int32 points per hair.
     widths : (P,) float32 diameters in scene units, tapering from root to tip.
     """
-    h = len(root)
     length = _size(table.length_mean[type_id], table.length_std_dev[type_id], salt, hair, 0)
     diameter = _size(table.diameter_mean[type_id], table.diameter_std_dev[type_id], salt, hair,
                      0 if table.one_size else 2)
     spread = table.bends_max[type_id] - table.bends[type_id] + 1
     bends = table.bends[type_id] + np.minimum((hair_uniforms(salt, hair, 4) * spread).astype(np.int64),
                                               spread - 1)
+    laid = skin.too_long(length) if skin is not None else np.zeros(len(type_id), dtype=bool)
     pieces = bends + 1
-    per_piece = segments_per_piece(pieces)
+    counts = hair_point_counts(pieces, laid)
+    # One output for both groups, each hair's run at its place in hair order: no merging copy.
+    out = Curves(counts)
+    drawn = np.flatnonzero(~laid) if laid.any() else slice(None)
+    lowest = lift - np.minimum(table.droop[type_id], lift)
+    tilt = skin.tilt(lowest[drawn], drawn) if skin is not None else None
+    # Two groups, each on its own (hair, segment) grid: the streamlines' longer rows do not widen
+    # the grid of the others, and a hair's bytes do not depend on its group's widest row.
+    # float32 at once, the drawn points' precision: the group's copies hold half the memory.
+    root32, direction32, normal32 = (np.asarray(a[drawn], dtype=np.float32) for a in (root, direction, normal))
+    _drawn(root32, direction32, normal32, type_id[drawn], hair[drawn], salt, table,
+           lift, length[drawn], diameter[drawn], pieces[drawn], tilt, out.part(drawn))
+    if skin is not None:
+        # Long straight hairs go through the streamlines' last pass too (a fold, a leg by the belly
+        # may lie in their way); the others keep their bytes and cost nothing.
+        rows = np.arange(len(type_id))[drawn]
+        rows = rows[length[rows] > skin.checked_length]
+        skin.keep_runs_outside(out.points, out.start[rows], counts[rows], 0.5 * diameter[rows])
+    rows = np.flatnonzero(laid)
+    if len(rows):
+        grid = _segments(type_id[rows], hair[rows], salt, table, lift, length[rows], pieces[rows],
+                         LAID_SEGMENTS)
+        # Long hair lies down: its base elevation (the lift less the droop) settles towards the
+        # skin from root to tip, the more the longer the hair is than a straight one may be there
+        # — a hair just past that length keeps its look, a hair five times as long lies along the
+        # body. The bends keep their angle on top.
+        settle = lowest[rows] * np.clip(1.0 - skin.free(rows) / length[rows], 0.0, 1.0)
+        np.subtract(grid.elevation, grid.along[:, :-1] * settle[:, None].astype(np.float32),
+                    out=grid.elevation)
+        lines = skin.lay(rows, grid.seg_length, grid.elevation, grid.along, 0.5 * diameter[rows],
+                         length[rows] > skin.checked_length)
+        part = out.part(rows)
+        for axis in range(3):
+            part.put_points(axis, lines[:, :, axis], grid.keep)
+        part.put_widths(_widths(grid.along, diameter[rows], type_id[rows], table), grid.keep)
+    return out.points, counts, out.widths
+
+
+def hair_point_counts(pieces: np.ndarray, laid: np.ndarray) -> np.ndarray:
+    """(h,) int32 points of hairs with ``pieces`` pieces: streamlines (``laid``) have at least
+    :data:`LAID_SEGMENTS` segments, the others :data:`MIN_SEGMENTS`."""
+    least = np.where(laid, LAID_SEGMENTS, MIN_SEGMENTS)
+    return (pieces * segments_per_piece(pieces, least) + 1).astype(np.int32)
+
+
+class Curves:
+    """The float32 ``points`` (P, 3) and ``widths`` (P,) of hairs with ``counts`` (h,) points,
+    filled group by group (:meth:`part`)."""
+
+    def __init__(self, counts: np.ndarray):
+        self.start = np.cumsum(counts, dtype=np.int64) - counts
+        self.points = np.empty((int(counts.sum()), 3), dtype=np.float32)
+        self.widths = np.empty(len(self.points), dtype=np.float32)
+
+    def part(self, rows) -> "_Part":
+        """The output of hairs ``rows`` ((k,) ascending, or ``slice(None)`` for all)."""
+        return _Part(self, None if isinstance(rows, slice) else self.start[rows])
+
+
+class _Part:
+    """Where the kept points of a group's (hair, point) grid go: ``start`` (k,) the first point of
+    each of its hairs in the output, None when the group is every hair (its points are the output's)."""
+
+    def __init__(self, curves: Curves, start: np.ndarray | None):
+        self.curves, self.start, self.at = curves, start, None
+
+    def _at(self, keep: np.ndarray):
+        if self.start is None:
+            return slice(None)
+        if self.at is None:               # the same for every coordinate and the widths
+            width = len(keep) // max(len(self.start), 1)
+            # int32 where the output allows: this index is as long as the group's points.
+            kind = np.int32 if len(self.curves.widths) < 2**31 else np.int64
+            self.at = (self.start[:, None].astype(kind) + np.arange(width, dtype=kind)).ravel()[keep]
+        return self.at
+
+    def put_points(self, axis: int, grid: np.ndarray, keep: np.ndarray) -> None:
+        """Coordinate ``axis`` of the grid's (k, points) kept points."""
+        self.curves.points[self._at(keep), axis] = grid.ravel()[keep]
+
+    def put_widths(self, grid: np.ndarray, keep: np.ndarray) -> None:
+        self.curves.widths[self._at(keep)] = grid.ravel()[keep]
+
+
+#: Least segments of a streamline: no longer than about a tenth of the hair (SPEC §9).
+LAID_SEGMENTS = 10
+
+
+@dataclass(frozen=True, eq=False)
+class _Grid:
+    """Hairs' segments on a (hair, segment) grid, float32: ``seg_length`` (scene units, 0 past a
+    hair's end), ``elevation`` (radians over the tangent plane), ``along`` (h, segments + 1) the
+    fraction of the length travelled at every point; ``counts`` (h,) int32 points per hair and
+    ``keep`` the flat mask of the grid's points that are points of hairs."""
+
+    seg_length: np.ndarray
+    elevation: np.ndarray
+    along: np.ndarray
+    counts: np.ndarray
+    keep: np.ndarray
+
+
+def _segments(type_id, hair, salt, table, lift, length, pieces, least=MIN_SEGMENTS) -> _Grid:
+    """The segments of hairs with ``pieces`` pieces (bends + 1), at least ``least`` per hair."""
+    h = len(type_id)
+    per_piece = segments_per_piece(pieces, least)
     segments = pieces * per_piece
     bend = np.minimum(table.bend_angle[type_id], np.pi - lift)
     droop = np.minimum(table.droop[type_id], lift)
@@ -174,8 +289,7 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
     # chunk's widest hair), so the fractions of the length come from one sequential sum per hair.
     reach = np.cumsum(weight, axis=1)
     inv_total = np.float32(1.0) / reach[:, -1:]
-    n_points = j.size + 1
-    along = np.zeros((h, n_points), dtype=np.float32)      # fraction travelled at every point
+    along = np.zeros((h, j.size + 1), dtype=np.float32)      # fraction travelled at every point
     np.multiply(reach, inv_total, out=along[:, 1:])
     seg_length = weight * (length[:, None] * inv_total).astype(np.float32)
     # Elevation of every segment; the first one's is exactly the lift (its start fraction is 0).
@@ -185,28 +299,45 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
     reach *= inv_total
     reach *= droop[:, None].astype(np.float32)
     elevation -= reach
+    counts = (segments + 1).astype(np.int32)
+    keep = (np.arange(j.size + 1) < counts[:, None]).ravel()
+    return _Grid(seg_length, elevation, along, counts, keep)
+
+
+def _drawn(root, direction, normal, type_id, hair, salt, table, lift, length, diameter, pieces, tilt,
+           part: "_Part") -> None:
+    """Hairs drawn in their root's frame, written into ``part``; ``tilt`` (h,) radians added to the
+    elevations of a hair (None or 0: as drawn)."""
+    grid = _segments(type_id, hair, salt, table, lift, length, pieces)
+    elevation = grid.elevation
+    if tilt is not None:
+        turned = np.flatnonzero(tilt > 0.0)
+        elevation[turned] += tilt[turned, None].astype(np.float32)
 
     # Offsets along the field direction and along the normal at every point, 0 at the root.
+    h, n_points = grid.along.shape
     ahead = np.zeros((h, n_points), dtype=np.float32)
     up = np.zeros((h, n_points), dtype=np.float32)
-    np.cumsum(seg_length * np.cos(elevation), axis=1, out=ahead[:, 1:])
-    np.cumsum(seg_length * np.sin(elevation), axis=1, out=up[:, 1:])
+    np.cumsum(grid.seg_length * np.cos(elevation), axis=1, out=ahead[:, 1:])
+    np.cumsum(grid.seg_length * np.sin(elevation), axis=1, out=up[:, 1:])
 
     # Points one coordinate at a time on the (hair, point) grid, packed once by a flat mask:
     # (h, points, 3) temporaries broadcast over rows of 3 and cost several times more.
-    counts = segments + 1
-    keep = (np.arange(n_points) < counts[:, None]).ravel()
-    points = np.empty((np.count_nonzero(keep), 3), dtype=np.float32)
-    root32, direction32, normal32 = (a.astype(np.float32) for a in (root, direction, normal))
+    root32, direction32, normal32 = (np.asarray(a, dtype=np.float32) for a in (root, direction, normal))
     for axis in range(3):
         coordinate = ahead * direction32[:, axis, None]
         coordinate += up * normal32[:, axis, None]
         coordinate += root32[:, axis, None]             # + 0 at the root: exactly the root
-        points[:, axis] = coordinate.ravel()[keep]
-    # The fractions travelled become the widths in place: d (1 − (1 − tip_taper) · along²), floored.
+        part.put_points(axis, coordinate, grid.keep)
+    del ahead, up, coordinate, elevation           # before the widths' temporaries
+    part.put_widths(_widths(grid.along, diameter, type_id, table), grid.keep)
+
+
+def _widths(along, diameter, type_id, table) -> np.ndarray:
+    """The fractions travelled become the widths in place: d (1 − (1 − tip_taper) · along²), floored."""
     along *= along
     along *= -(1.0 - table.tip_taper[type_id])[:, None].astype(np.float32)
     along += np.float32(1.0)
     along *= diameter[:, None].astype(np.float32)
-    widths = np.maximum(along, np.minimum(diameter, table.min_width).astype(np.float32)[:, None])
-    return points, counts.astype(np.int32), widths.ravel()[keep]
+    return np.maximum(along, np.minimum(diameter, table.min_width).astype(np.float32)[:, None],
+                      out=along)

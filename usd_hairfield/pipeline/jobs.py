@@ -82,7 +82,7 @@ def read_job(prim: Usd.Prim, opts: ProcessOptions) -> MeshJob:
     down = to_mesh_local(prim, world_down(source.up_axis), time)
     wind = down if opts.wind_direction is None else to_mesh_local(prim, opts.wind_direction, time)
     request = coat_request(source, method=opts.method, max_hairs=opts.max_hairs, wind_direction=wind,
-                           density_scale=painted_density_scale(source))
+                           density_scale=painted_density_scale(source), down=down)
     if opts.count is not None:
         request = replace(request, count=opts.count)
     try:
