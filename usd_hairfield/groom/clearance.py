@@ -24,6 +24,7 @@ import numpy as np
 from ..mesh.closest import closest_on_triangles
 from ..mesh.geometry import normalize_rows, row_norms, triangle_normals
 from ..mesh.topology import TriMesh
+from ..ragged import ragged_arange
 
 #: Rounds of lift and turn back to the segment's length; a segment still low after them leaves its
 #: start along its end's nearest face's normal (every segment keeps its length).
@@ -73,8 +74,7 @@ class FaceGrid:
         shape = (lo + span).max(axis=0, initial=0) + 1
         # Every (triangle, cell) of each triangle's widened box, by mixed-radix counting within it.
         per = span.prod(axis=1)
-        tri = np.repeat(np.arange(len(corners)), per)
-        rank = np.arange(len(tri)) - np.repeat(np.cumsum(per) - per, per)
+        tri, rank = ragged_arange(per)
         s = span[tri]
         ijk = lo[tri] + np.stack([rank // (s[:, 1] * s[:, 2]), (rank // s[:, 2]) % s[:, 1], rank % s[:, 2]], axis=1)
         key = (ijk[:, 0] * shape[1] + ijk[:, 1]) * shape[2] + ijk[:, 2]
@@ -129,8 +129,8 @@ class FaceGrid:
         key = np.where(valid, (ijk[:, 0] * self.shape[1] + ijk[:, 1]) * self.shape[2] + ijk[:, 2], 0)
         start = self.first[key]
         count = np.where(valid, self.first[key + 1] - start, 0)
-        at = np.repeat(start - (np.cumsum(count) - count), count) + np.arange(count.sum())
-        return np.repeat(np.arange(len(q)), count), self.triangle[at]
+        row, k = ragged_arange(count)
+        return row, self.triangle[start[row] + k]
 
 
 def _first_least(row: np.ndarray, value: np.ndarray, rows: int) -> np.ndarray:

@@ -8,20 +8,21 @@ or in pieces gives the same bytes.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Protocol
 
 import numpy as np
 
 from ..errors import InputError
-from ..mesh.geometry import normalize_rows, project_to_tangent, row_norms, vertex_normals
+from ..mesh.geometry import normalize_rows, project_to_tangent, row_norms, triangle_areas, vertex_normals
 from ..mesh.topology import TriMesh
+from ..ragged import ragged_arange
 from ..schema import tokens
 from .budget import capped_hairs, check_budget, estimate_hairs
 from .density import density_field
 from .follicles import follicle_roots
 from .presets import HairType, resolve_types, straight_type
-from .proxy import proxy_coat, proxy_subset
+from .proxy import proxy_subset
 from .request import CoatRequest, check_request
 from .roots import blue_noise_roots, white_noise_roots
 from .sampling import allocate
@@ -121,6 +122,30 @@ class Coat:
     def n_hairs(self) -> int:
         return len(self.curve_vertex_counts)
 
+    def select(self, local: np.ndarray) -> "Coat":
+        """The hairs ``local`` ((k,) ascending indices into this chunk), with their points."""
+        counts = self.curve_vertex_counts
+        first = np.cumsum(counts, dtype=np.int64) - counts
+        run, offset = ragged_arange(counts[local])
+        points = first[local][run] + offset
+        return replace(self, **{name: getattr(self, name)[points if name in _POINT_FIELDS else local]
+                                for name in _OWN_FIELDS})
+
+    @staticmethod
+    def join(coats: list["Coat"]) -> "Coat":
+        """One coat of consecutive pieces of the same plan, in their order."""
+        if len(coats) == 1:
+            return coats[0]
+        return replace(coats[0], **{name: np.concatenate([getattr(c, name) for c in coats])
+                                    for name in _OWN_FIELDS})
+
+
+#: Fields of a :class:`Coat` with one value per curve point; the others of ``_OWN_FIELDS`` have one
+#: per hair, and the names and colours are the plan's, shared by every piece.
+_POINT_FIELDS = ("points", "widths")
+_OWN_FIELDS = tuple(name for name in Coat.__dataclass_fields__
+                    if name not in ("type_names", "type_colors", "region_names"))
+
 
 def plan_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -> CoatPlan:
     """Place every root and choose every hair's type (the budget is checked before any sampling).
@@ -182,8 +207,7 @@ def streamline_shares(mesh: TriMesh, request: CoatRequest, types: tuple[HairType
     present = np.array([t.fraction > 0.0 for t in types])
     reach, rise = coat_reach(table, present, np.radians(request.lift_angle))
     least = reach_table(mesh, reach, rise).least
-    area = row_norms(np.cross(*(mesh.points[mesh.triangles[:, k]] - mesh.points[mesh.triangles[:, 0]]
-                                for k in (1, 2))))
+    area = triangle_areas(mesh)
     return np.array([area[least < length].sum() for length in longest]) / max(area.sum(), 1e-300)
 
 

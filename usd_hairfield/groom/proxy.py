@@ -17,9 +17,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..ragged import ragged_arange
 from .density import DensityField
-from .roots import CANDIDATES_PER_HAIR, RADIUS_FACTOR, _dart_throw
+from .roots import CANDIDATES_PER_HAIR, RADIUS_FACTOR, dart_throw
 
 
 def proxy_subset(density: DensityField, root_triangle: np.ndarray, root_barycentric: np.ndarray,
@@ -45,7 +44,7 @@ def proxy_subset(density: DensityField, root_triangle: np.ndarray, root_barycent
     pos = np.einsum("ij,ijk->ik", bary, mesh.points[mesh.triangles[tri]])
     rho = density.at(tri, bary, pos) * (wanted / density.expected_hairs)   # proxy hairs/mm²
     radius = RADIUS_FACTOR / np.sqrt(np.maximum(rho, 1e-300)) / density.mm_per_unit
-    kept = _dart_throw(pos, radius, np.zeros((0, 3)), np.zeros(0), wanted, rng)
+    kept = dart_throw(pos, radius, np.zeros((0, 3)), np.zeros(0), wanted, rng)
     return candidates[kept].astype(np.int64)
 
 
@@ -53,22 +52,6 @@ def proxy_coat(coat, n_hairs: int):
     """The grown proxy hairs ``coat`` of a coat of ``n_hairs``, widths scaled to cover as much skin."""
     scale = n_hairs / max(coat.n_hairs, 1)
     return replace(coat, widths=(coat.widths * np.float32(scale)).astype(np.float32))
-
-
-#: Fields of a ``groom.Coat`` with one value per curve point; the others (but the names and colours
-#: shared by every chunk) have one per hair.
-_POINT_FIELDS = ("points", "widths")
-_SHARED_FIELDS = ("type_names", "type_colors", "region_names")
-
-
-def select_hairs(coat, local: np.ndarray):
-    """The hairs ``local`` ((k,) ascending int indices into the chunk) of a ``groom.Coat``."""
-    counts = coat.curve_vertex_counts
-    first = np.cumsum(counts, dtype=np.int64) - counts
-    run, offset = ragged_arange(counts[local])
-    points = first[local][run] + offset
-    return replace(coat, **{name: getattr(coat, name)[points if name in _POINT_FIELDS else local]
-                            for name in coat.__dataclass_fields__ if name not in _SHARED_FIELDS})
 
 
 class ProxyGatherer:
@@ -88,12 +71,9 @@ class ProxyGatherer:
         if high - low == coat.n_hairs:      # a coat no larger than its proxy is its own proxy
             self.pieces.append(coat)
         elif high > low:
-            self.pieces.append(select_hairs(coat, self.index[low:high] - start))
+            self.pieces.append(coat.select(self.index[low:high] - start))
 
     def proxy(self):
         if self.index is None or not self.pieces:
             return None
-        first = self.pieces[0]
-        joined = first if len(self.pieces) == 1 else replace(first, **{name: np.concatenate([getattr(p, name) for p in self.pieces])
-                                   for name in first.__dataclass_fields__ if name not in _SHARED_FIELDS})
-        return proxy_coat(joined, self.n_hairs)
+        return proxy_coat(type(self.pieces[0]).join(self.pieces), self.n_hairs)

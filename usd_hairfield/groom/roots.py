@@ -76,7 +76,7 @@ def blue_noise_roots(density: DensityField, n: int, rng: np.random.Generator
         rho *= n / density.expected_hairs                                   # target hairs/mm²
         radius = RADIUS_FACTOR / np.sqrt(np.maximum(rho, 1e-300)) / density.mm_per_unit
         fixed_pos, fixed_radius = _near(done_pos, done_radius, pos, 2.0 * radius.max())
-        kept = _dart_throw(pos, radius, fixed_pos, fixed_radius, int(count), block_rng)
+        kept = dart_throw(pos, radius, fixed_pos, fixed_radius, int(count), block_rng)
         parts.append((tri[kept], bary[kept]))
         done_pos.append(pos[kept])
         done_radius.append(radius[kept])
@@ -90,7 +90,7 @@ def require_hairs(density: DensityField, n: int) -> None:
         raise ConstraintError("the hair density is zero everywhere on the mesh: no hair can grow")
 
 
-def _dart_throw(pos, radius, fixed_pos, fixed_radius, n, rng) -> np.ndarray:
+def dart_throw(pos, radius, fixed_pos, fixed_radius, n, rng) -> np.ndarray:
     """Sorted indices of exactly ``n`` candidates (``n`` ≤ their number), blue noise around the fixed."""
     priority = np.concatenate([np.arange(-len(fixed_pos), 0), rng.permutation(len(pos))])
     keep = greedy_disks(np.concatenate([fixed_pos, pos]), np.concatenate([fixed_radius, radius]),

@@ -22,9 +22,10 @@ in their root's frame and pay nothing.
 
 from __future__ import annotations
 
-import numpy as np
-
+import weakref
 from dataclasses import dataclass
+
+import numpy as np
 
 from ..mesh.geometry import normalize_rows, project_to_tangent, row_norms
 from ..mesh.topology import TriMesh
@@ -209,6 +210,13 @@ def checked_length(mesh: TriMesh) -> float:
 
 
 def typical_edge(mesh: TriMesh) -> float:
-    """The mesh's median edge length, scene units (1 without edges)."""
-    edge = mesh.points[mesh.edges[:, 1]] - mesh.points[mesh.edges[:, 0]]
-    return float(np.median(row_norms(edge))) if len(edge) else 1.0
+    """The mesh's median edge length, scene units (1 without edges; computed once per mesh: every
+    chunk and thread piece of a coat asks for it)."""
+    length = _TYPICAL_EDGES.get(mesh)
+    if length is None:
+        edge = mesh.points[mesh.edges[:, 1]] - mesh.points[mesh.edges[:, 0]]
+        length = _TYPICAL_EDGES[mesh] = float(np.median(row_norms(edge))) if len(edge) else 1.0
+    return length
+
+
+_TYPICAL_EDGES: "weakref.WeakKeyDictionary[TriMesh, float]" = weakref.WeakKeyDictionary()

@@ -6,12 +6,11 @@ order, so the bytes written never depend on ``--jobs`` or on how a coat is cut i
 
 from __future__ import annotations
 
-import dataclasses
 import os
 
 import numpy as np
 
-from ..groom.coat import grow_chunk
+from ..groom.coat import Coat, grow_chunk
 
 #: ``--jobs 0`` uses one process per core, at most this many.
 MAX_AUTO_JOBS = 4
@@ -70,7 +69,7 @@ def grow_chunks(mesh, tangent_field, plan, ranges: list[tuple[int, int]], jobs: 
             yield _grow_threaded(mesh, tangent_field, plan, start, stop)
         return
     if len(ranges) == 1 and workers > 1 and hairs >= MIN_PARALLEL_HAIRS:
-        yield join_coats(list(imap(cut_range(*ranges[0], workers))))
+        yield Coat.join(list(imap(cut_range(*ranges[0], workers))))
     else:
         yield from imap(ranges)
 
@@ -143,14 +142,5 @@ def _grow_threaded(mesh, tangent_field, plan, start: int, stop: int):
     from concurrent.futures import ThreadPoolExecutor
 
     with ThreadPoolExecutor(GROW_THREADS) as threads:
-        return join_coats(list(threads.map(lambda piece: grow_chunk(mesh, tangent_field, plan, *piece),
-                                           cut_range(start, stop, GROW_THREADS))))
-
-
-def join_coats(coats: list):
-    """One coat of consecutive chunks of the same plan."""
-    first = coats[0]
-    shared = ("type_names", "type_colors", "region_names")
-    return type(first)(**{f.name: getattr(first, f.name) if f.name in shared else
-                          np.concatenate([getattr(c, f.name) for c in coats])
-                          for f in dataclasses.fields(first)})
+        return Coat.join(list(threads.map(lambda piece: grow_chunk(mesh, tangent_field, plan, *piece),
+                                          cut_range(start, stop, GROW_THREADS))))
