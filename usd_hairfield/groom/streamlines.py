@@ -22,12 +22,11 @@ in their root's frame and pay nothing.
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..mesh.geometry import normalize_rows, project_to_tangent, row_norms
+from ..mesh.geometry import median_edge_length, normalize_rows, project_to_tangent, row_norms
 from ..mesh.topology import TriMesh
 from .clearance import FaceGrid, keep_outside, keep_runs_outside
 from .reach import ReachTable, root_tilt
@@ -193,7 +192,7 @@ def _clear(walk, p, step, length, tri, clearance, fallback) -> np.ndarray:
 def walk_moves(mesh: TriMesh, segment: float) -> int:
     """Edges a foot may cross per step: enough for a ``segment`` (scene units) over the mesh's median
     edge. Fixed per coat, so a hair's walk never depends on the other hairs of its chunk."""
-    spans = float(segment) / max(typical_edge(mesh), 1e-300)
+    spans = float(segment) / max(median_edge_length(mesh), 1e-300)
     return int(np.clip(np.ceil(MOVES_PER_EDGE * spans), MIN_MOVES, MAX_MOVES))
 
 
@@ -206,17 +205,4 @@ def checked_length(mesh: TriMesh) -> float:
     the last pass; shorter ones keep to the skin their walk or root frame sees. A cost bound: on the
     mouse at lengthScale 1 checking every streamline moved 1 in 20,000 sampled points and cost a
     third of the coat's time (its coat stays as drawn); at lengthScale 5 nearly every hair is checked."""
-    return CHECKED_EDGES * typical_edge(mesh)
-
-
-def typical_edge(mesh: TriMesh) -> float:
-    """The mesh's median edge length, scene units (1 without edges; computed once per mesh: every
-    chunk and thread piece of a coat asks for it)."""
-    length = _TYPICAL_EDGES.get(mesh)
-    if length is None:
-        edge = mesh.points[mesh.edges[:, 1]] - mesh.points[mesh.edges[:, 0]]
-        length = _TYPICAL_EDGES[mesh] = float(np.median(row_norms(edge))) if len(edge) else 1.0
-    return length
-
-
-_TYPICAL_EDGES: "weakref.WeakKeyDictionary[TriMesh, float]" = weakref.WeakKeyDictionary()
+    return CHECKED_EDGES * median_edge_length(mesh)

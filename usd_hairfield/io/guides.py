@@ -15,7 +15,7 @@ import numpy as np
 from pxr import Usd, UsdGeom, Vt
 
 from ..field.constraints import FieldConstraints
-from ..mesh.geometry import normalize_rows, project_to_tangent
+from ..mesh.geometry import median_edge_length, normalize_rows, project_to_tangent
 from ..mesh.topology import TriMesh
 from .curves import set_curve_points
 
@@ -40,8 +40,7 @@ def field_guides(mesh: TriMesh, vertex_vectors: np.ndarray, vertex_normals: np.n
                  constraints: FieldConstraints | None = None, comb_paths=()) -> Guides:
     """Arrows at (up to :data:`MAX_ARROWS`) mesh points, markers at the constraint sites and the
     comb strokes' ``comb_paths`` ((k, 3) polylines on the skin)."""
-    edge_lengths = np.linalg.norm(mesh.points[mesh.edges[:, 1]] - mesh.points[mesh.edges[:, 0]], axis=1)
-    size = 0.6 * float(np.median(edge_lengths))
+    size = 0.6 * median_edge_length(mesh)
     used = np.unique(mesh.triangles)
     if len(used) > MAX_ARROWS:
         used = used[np.linspace(0, len(used) - 1, MAX_ARROWS).astype(np.int64)]

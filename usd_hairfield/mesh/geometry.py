@@ -39,6 +39,19 @@ def triangle_areas(mesh: TriMesh) -> np.ndarray:
     return areas
 
 
+def median_edge_length(mesh: TriMesh) -> float:
+    """The mesh's median edge length, scene units (1 without edges; computed once per mesh): the
+    scale of the mesh's own resolution, for arrows, sampling steps and thresholds."""
+    length = _MEDIAN_EDGES.get(mesh)
+    if length is None:
+        edge = mesh.points[mesh.edges[:, 1]] - mesh.points[mesh.edges[:, 0]]
+        length = _MEDIAN_EDGES[mesh] = float(np.median(np.linalg.norm(edge, axis=1))) if len(edge) else 1.0
+    return length
+
+
+_MEDIAN_EDGES: "weakref.WeakKeyDictionary[TriMesh, float]" = weakref.WeakKeyDictionary()
+
+
 def valid_triangles(mesh: TriMesh, areas: np.ndarray | None = None) -> np.ndarray:
     """(m,) bool, triangles with a usable (finite, non-negligible) area."""
     areas = triangle_areas(mesh) if areas is None else areas
