@@ -74,6 +74,11 @@ class MeshInput:
     uses_rest_primvar: bool = False
 
     @property
+    def rest_code(self) -> Usd.TimeCode:
+        """The ``Usd.TimeCode`` the rest pose was read at."""
+        return Usd.TimeCode.Default() if self.rest_time is None else Usd.TimeCode(self.rest_time)
+
+    @property
     def has_constraints(self) -> bool:
         return bool(np.any(self.vertex_constraint) or np.any(self.face_constraint)
                     or np.any(self.edge_constraint))

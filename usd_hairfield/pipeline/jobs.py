@@ -78,9 +78,8 @@ def groomable_meshes(stage: Usd.Stage, input_path: Path) -> list[Usd.Prim]:
 def read_job(prim: Usd.Prim, opts: ProcessOptions) -> MeshJob:
     """Read one groomed mesh, its constraints and its coat's request (directions made mesh-local)."""
     source = read_mesh_input(prim, rest_time=opts.rest_frame)
-    time = Usd.TimeCode.Default() if source.rest_time is None else Usd.TimeCode(source.rest_time)
-    down = to_mesh_local(prim, world_down(source.up_axis), time)
-    wind = down if opts.wind_direction is None else to_mesh_local(prim, opts.wind_direction, time)
+    down = to_mesh_local(prim, world_down(source.up_axis), source.rest_code)
+    wind = down if opts.wind_direction is None else to_mesh_local(prim, opts.wind_direction, source.rest_code)
     request = coat_request(source, method=opts.method, max_hairs=opts.max_hairs, wind_direction=wind,
                            density_scale=painted_density_scale(source), down=down)
     if opts.count is not None:

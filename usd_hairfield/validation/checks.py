@@ -181,7 +181,7 @@ def coverage(prim: Usd.Prim):
     if source is None:
         return []
     try:
-        strokes = read_combs(prim, read_rest_pose(prim, problems=[]).time)
+        strokes = read_combs(prim, source.rest_code)
     except HairFieldError:
         strokes = ()   # the Combs validator reports why
     combed = with_combs(authored_constraints(source), source.mesh, strokes, 1.0)[1]
