@@ -11,21 +11,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..mesh.topology import TriMesh
+from ..mesh.topology import TriMesh, closed_components
 from .constraints import FieldConstraints
 
 #: An excess below this fraction of the piece's total strength (|sources| + |sinks|, or the
 #: vortices' |circulations|) is rounding (float32 primvars), not a mistake.
 TOLERANCE = 1e-4
-
-
-def closed_components(mesh: TriMesh) -> np.ndarray:
-    """(n_components,) bool: the component has triangles and no boundary edge."""
-    uses = np.bincount(mesh.tri_edges.ravel(), minlength=mesh.n_edges)
-    component = mesh.vertex_component[mesh.edges[:, 0]]
-    open_ = np.bincount(component[uses == 1], minlength=mesh.n_components) > 0
-    has_triangles = np.bincount(mesh.triangle_component, minlength=mesh.n_components) > 0
-    return has_triangles & ~open_
 
 
 def imbalance_messages(mesh: TriMesh, constraints: FieldConstraints) -> list[str]:

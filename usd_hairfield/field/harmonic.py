@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..mesh.topology import TriMesh
+from ..mesh.topology import TriMesh, closed_components
 from .split import CG_RTOL, ScalarProblems
 
 
@@ -26,9 +26,7 @@ def harmonic_form_count(mesh: TriMesh) -> int:
     edges = np.bincount(component[mesh.edges[:, 0]], minlength=k)
     faces = np.bincount(component[mesh.triangles[:, 0]], minlength=k)
     chi = vertices - edges + faces
-    uses = np.bincount(mesh.tri_edges.ravel(), minlength=mesh.n_edges)
-    bounded = np.bincount(component[mesh.edges[uses == 1, 0]], minlength=k) > 0
-    count = np.where(bounded, 1 - chi, 2 - chi)
+    count = np.where(closed_components(mesh), 2 - chi, 1 - chi)
     return int(np.clip(count[faces > 0], 0, None).sum())
 
 

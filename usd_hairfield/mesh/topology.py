@@ -255,3 +255,11 @@ def connected_components(n: int, a: np.ndarray, b: np.ndarray) -> tuple[int, np.
     roots, labels = np.unique(parent, return_inverse=True)
     return len(roots), labels.astype(np.int64)
 
+
+def closed_components(mesh: TriMesh) -> np.ndarray:
+    """(n_components,) bool: the component has triangles and no boundary edge."""
+    uses = np.bincount(mesh.tri_edges.ravel(), minlength=mesh.n_edges)
+    component = mesh.vertex_component[mesh.edges[:, 0]]
+    open_ = np.bincount(component[uses == 1], minlength=mesh.n_components) > 0
+    has_triangles = np.bincount(mesh.triangle_component, minlength=mesh.n_components) > 0
+    return has_triangles & ~open_

@@ -86,7 +86,8 @@ def read_job(prim: Usd.Prim, opts: ProcessOptions) -> MeshJob:
         request = replace(request, count=opts.count)
     try:
         constraints, combs, warnings = with_combs(authored_constraints(source), source.mesh,
-                                                  read_combs(prim, source.rest_code), source.params.comb_weight)
+                                                  read_combs(prim, source.rest_code),
+                                                  source.params.comb_weight)
     except HairFieldError as exc:
         raise exc.located(prim=str(prim.GetPath()))
     return MeshJob(str(prim.GetPath()), source, constraints, down, request, combs,
