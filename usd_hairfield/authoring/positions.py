@@ -10,6 +10,7 @@ from pxr import Usd
 
 from ..errors import InputError
 from ..mesh.closest import nearest_on_mesh, nearest_points
+from ..mesh.geometry import resample_polyline
 from .prims import topology, where
 
 #: A polyline is followed through samples this far apart, relative to the mesh's median edge length.
@@ -66,18 +67,12 @@ def edge_path(mesh_prim: Usd.Prim, polyline) -> list[tuple[int, int]]:
     if len(points) < 2:
         raise InputError("an edge path needs a polyline of at least two points", prim=at)
     edge_length = np.linalg.norm(np.diff(mesh.points[mesh.edges], axis=1)[:, 0], axis=1)
-    vertices = nearest_points(mesh.points, _resample(points, PATH_SAMPLING * float(np.median(edge_length))))
+    spacing = PATH_SAMPLING * float(np.median(edge_length))
+    vertices = nearest_points(mesh.points, resample_polyline(points, spacing))
     vertices = vertices[np.r_[True, vertices[1:] != vertices[:-1]]]
     if len(vertices) < 2:
         raise InputError("the polyline stays near one mesh point: no edge follows it", prim=at)
     return _pairs(_loop_erased(_joined(mesh, vertices, edge_length, at)))
-
-
-def _resample(points: np.ndarray, spacing: float) -> np.ndarray:
-    """The polyline's points at arc-length steps of at most ``spacing``, its ends included."""
-    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
-    steps = np.linspace(0.0, arc[-1], max(2, int(np.ceil(arc[-1] / max(spacing, 1e-300))) + 1))
-    return np.stack([np.interp(steps, arc, points[:, k]) for k in range(3)], axis=1)
 
 
 def _joined(mesh, vertices: np.ndarray, edge_length: np.ndarray, at: str | None) -> np.ndarray:

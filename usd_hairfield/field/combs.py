@@ -23,7 +23,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..mesh.closest import nearest_on_mesh
-from ..mesh.geometry import normalize_rows
+from ..mesh.geometry import normalize_rows, resample_polyline
 from ..mesh.topology import TriMesh
 from .constraints import FieldConstraints
 
@@ -65,7 +65,7 @@ def project_combs(mesh: TriMesh, strokes, weight: float) -> CombProjection:
     weighted_value, total_weight = np.zeros(mesh.n_edges), np.zeros(mesh.n_edges)
     paths, distance = [], []
     for stroke in strokes:   # a few strokes; each is vectorised over its samples
-        samples = _resample(np.asarray(stroke, dtype=np.float64).reshape(-1, 3), spacing)
+        samples = resample_polyline(np.asarray(stroke, dtype=np.float64).reshape(-1, 3), spacing)
         triangle, on_skin = nearest_on_mesh(mesh, samples)
         away = np.linalg.norm(samples - on_skin, axis=1)
         distance.append(float(away.max(initial=0.0)))
@@ -77,15 +77,6 @@ def project_combs(mesh: TriMesh, strokes, weight: float) -> CombProjection:
         np.add.at(weighted_value, edge, pull * value)
     value = np.divide(weighted_value, total_weight, out=np.zeros(mesh.n_edges), where=total_weight > 0)
     return CombProjection(value, total_weight, tuple(paths), np.asarray(distance, dtype=np.float64), far)
-
-
-def _resample(points: np.ndarray, spacing: float) -> np.ndarray:
-    """The polyline at arc-length steps of at most ``spacing``, its ends included (one point stays one)."""
-    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
-    if len(points) < 2 or arc[-1] <= 0:
-        return points[:1]
-    steps = np.linspace(0.0, arc[-1], int(np.ceil(arc[-1] / spacing)) + 1)
-    return np.stack([np.interp(steps, arc, points[:, k]) for k in range(3)], axis=1)
 
 
 def _edge_wishes(mesh: TriMesh, triangle: np.ndarray, on_skin: np.ndarray, near: np.ndarray):

@@ -52,6 +52,16 @@ def median_edge_length(mesh: TriMesh) -> float:
 _MEDIAN_EDGES: "weakref.WeakKeyDictionary[TriMesh, float]" = weakref.WeakKeyDictionary()
 
 
+def resample_polyline(points: np.ndarray, spacing: float) -> np.ndarray:
+    """(k, 3) the polyline ``points`` at equal arc-length steps of at most ``spacing``, its ends
+    included; a polyline of one point or of zero length is its first point."""
+    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
+    if len(points) < 2 or arc[-1] <= 0:
+        return points[:1]
+    steps = np.linspace(0.0, arc[-1], int(np.ceil(arc[-1] / max(spacing, 1e-300))) + 1)
+    return np.stack([np.interp(steps, arc, points[:, k]) for k in range(3)], axis=1)
+
+
 def valid_triangles(mesh: TriMesh, areas: np.ndarray | None = None) -> np.ndarray:
     """(m,) bool, triangles with a usable (finite, non-negligible) area."""
     areas = triangle_areas(mesh) if areas is None else areas
