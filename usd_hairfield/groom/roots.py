@@ -4,9 +4,12 @@ Blue noise by dart throwing over a fixed set of candidates: ``CANDIDATES_PER_HAI
 candidates per hair are drawn in proportion to the density, each gets a random priority and a
 conflict radius ``α / √ρ`` from the local target density ``ρ``, and the greedy maximal set in
 priority order — which is what sequential dart throwing would keep — is found in parallel rounds
-(each round keeps every candidate that precedes all its undecided neighbours). The set then gets
-exactly the asked count: the latest darts go, or the candidates farthest from any root join. Cost
-is linear in the hair count; memory is bounded by sampling large coats in blocks.
+(each round keeps every candidate that precedes all its undecided neighbours). The conflicting
+pairs are found on the skin (:mod:`.surface_pairs`: on each triangle's plane, and in space only
+near edges and sharp folds), which finds the pairs the search in space finds, but between sheets
+of skin pressed together. The set then gets exactly the asked count: the latest darts go, or the
+candidates farthest from any root join. Cost is linear in the hair count; memory is bounded by
+sampling large coats in blocks.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from ..errors import ConstraintError
 from .density import DensityField
 from .pairs import close_pairs
 from .sampling import allocate, spread, uniform_barycentric
+from .surface_pairs import TrianglePlanes, near_edges, pairs_within_triangles
 
 #: White-noise candidates drawn per root. Measured on a plane (coefficient of variation of the
 #: nearest-neighbour distance; white noise gives 0.52), each with the largest radius factor that
@@ -56,14 +60,17 @@ def blue_noise_roots(density: DensityField, n: int, rng: np.random.Generator
                      ) -> tuple[np.ndarray, np.ndarray]:
     """``n`` Poisson-disk-like roots with the given density (hairs/mm², relative when n is fixed).
 
-    Large coats are sampled in spatially compact blocks of about ``BLOCK_HAIRS`` roots (triangles
-    in Morton order), so memory stays bounded; the roots already placed near a block take part in
-    its dart throwing as fixed darts, so there is no seam between blocks.
+    Conflicts are found on the skin (:mod:`.surface_pairs`): on each triangle's plane, and in space
+    only among the candidates near triangle edges. Large coats are sampled in spatially compact
+    blocks of about ``BLOCK_HAIRS`` roots (triangles in Morton order), so memory stays bounded; the
+    roots already placed near a block's edges take part in its dart throwing as fixed darts, so
+    there is no seam between blocks.
 
     Returns ``(tri (n,) int64, bary (n, 3) float64)``, block by block.
     """
     require_hairs(density, n)
     mesh = density.mesh
+    planes = TrianglePlanes.of(mesh)
     expected = density.area_mm2 * density.corner.mean(axis=1)
     blocks = _blocks(mesh, expected, n)
     wanted = allocate(n, [expected[b].sum() for b in blocks])
@@ -75,11 +82,16 @@ def blue_noise_roots(density: DensityField, n: int, rng: np.random.Generator
                                   triangles)
         rho *= n / density.expected_hairs                                   # target hairs/mm²
         radius = RADIUS_FACTOR / np.sqrt(np.maximum(rho, 1e-300)) / density.mm_per_unit
-        fixed_pos, fixed_radius = _near(done_pos, done_radius, pos, 2.0 * radius.max())
-        kept = dart_throw(pos, radius, fixed_pos, fixed_radius, int(count), block_rng)
+        band = near_edges(mesh, planes, tri, bary, radius)
+        # Only roots near edges can conflict with another triangle's: those of earlier blocks near
+        # this block's band are its fixed darts, and this block's own keep them for the next ones.
+        fixed_pos, fixed_radius = _near(done_pos, done_radius, pos[band], 2.0 * radius.max())
+        kept = dart_throw(pos, radius, fixed_pos, fixed_radius, int(count), block_rng,
+                          surface=(planes, tri, bary, band))
         parts.append((tri[kept], bary[kept]))
-        done_pos.append(pos[kept])
-        done_radius.append(radius[kept])
+        edge_kept = kept[band[kept]]
+        done_pos.append(pos[edge_kept])
+        done_radius.append(radius[edge_kept])
     if not parts:
         return np.zeros(0, dtype=np.int64), np.zeros((0, 3))
     return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
@@ -90,11 +102,18 @@ def require_hairs(density: DensityField, n: int) -> None:
         raise ConstraintError("the hair density is zero everywhere on the mesh: no hair can grow")
 
 
-def dart_throw(pos, radius, fixed_pos, fixed_radius, n, rng) -> np.ndarray:
-    """Sorted indices of exactly ``n`` candidates (``n`` ≤ their number), blue noise around the fixed."""
+def dart_throw(pos, radius, fixed_pos, fixed_radius, n, rng, surface=None) -> np.ndarray:
+    """Sorted indices of exactly ``n`` candidates (``n`` ≤ their number), blue noise around the fixed.
+
+    Without ``surface`` the conflicts are searched in space; with the candidates' ``(planes,
+    triangle, barycentric, band)`` on the skin (:mod:`.surface_pairs`), the fixed darts being band
+    points of other triangles.
+    """
     priority = np.concatenate([np.arange(-len(fixed_pos), 0), rng.permutation(len(pos))])
-    keep = greedy_disks(np.concatenate([fixed_pos, pos]), np.concatenate([fixed_radius, radius]),
-                         priority)[len(fixed_pos):]
+    both_pos, both_radius = np.concatenate([fixed_pos, pos]), np.concatenate([fixed_radius, radius])
+    conflicts = (_conflicts(both_pos, both_radius) if surface is None
+                 else _surface_conflicts(both_pos, both_radius, len(fixed_pos), *surface))
+    keep = greedy_disks(both_pos, both_radius, priority, conflicts)[len(fixed_pos):]
     priority = priority[len(fixed_pos):]
     kept = np.flatnonzero(keep)
     if len(kept) > n:
@@ -143,7 +162,7 @@ def _near(done_pos: list, done_radius: list, pos: np.ndarray, margin: float):
     """The placed roots near ``pos``: those in a cube of ``_NEAR_CELLS`` × ``margin`` next to one
     holding a point of ``pos``, so that a block meets the shell of placed roots around it rather
     than everything in its bounding box (blocks of a curled-up skin have big, overlapping boxes)."""
-    if not done_pos:
+    if not done_pos or not len(pos):
         return np.zeros((0, 3)), np.zeros(0)
     size = _NEAR_CELLS * margin
     low, high = pos.min(axis=0) - size, pos.max(axis=0) + size
@@ -177,9 +196,11 @@ def _cell_key(points: np.ndarray, low: np.ndarray, size: float, dims: np.ndarray
     return cell[:, 0] + dims[0] * (cell[:, 1] + dims[1] * cell[:, 2])
 
 
-def greedy_disks(pos: np.ndarray, radius: np.ndarray, priority: np.ndarray) -> np.ndarray:
-    """(c,) bool: the candidates sequential dart throwing in ``priority`` order keeps."""
-    a, b = _conflicts(pos, radius)
+def greedy_disks(pos: np.ndarray, radius: np.ndarray, priority: np.ndarray,
+                 conflicts: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """(c,) bool: the candidates sequential dart throwing in ``priority`` order keeps (the pairs
+    closer than the mean of their radii: searched in space unless ``conflicts`` gives them)."""
+    a, b = _conflicts(pos, radius) if conflicts is None else conflicts
     # Each conflict points from the earlier dart to the later one; a round only needs the conflicts
     # between undecided darts, and few survive the first round, so no adjacency lists are built.
     later = priority[b] < priority[a]
@@ -199,6 +220,8 @@ def greedy_disks(pos: np.ndarray, radius: np.ndarray, priority: np.ndarray) -> n
 
 def _conflicts(pos: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pairs ``(a, b)`` of candidates closer than the mean of their radii, each pair once."""
+    if len(pos) < 2:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
     octave = np.floor(np.log2(radius / radius.min())).astype(np.int64)
     if octave.max() == 0:
         a, b = _pairs(pos, radius.max())
@@ -214,6 +237,24 @@ def _conflicts(pos: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndar
         a, b = np.concatenate(parts_a), np.concatenate(parts_b)
         distinct = a != b
         a, b = a[distinct], b[distinct]
+    return _closer(pos, radius, a, b)
+
+
+def _surface_conflicts(pos, radius, n_fixed, planes, tri, bary, band):
+    """:func:`_conflicts` of ``n_fixed`` fixed darts (band points of other triangles) and then the
+    candidates on triangles ``tri``: pairs on one triangle on its plane, the others among the band."""
+    i, j = (n_fixed + k for k in pairs_within_triangles(planes, tri, bary, radius[n_fixed:]))
+    i, j = _closer(pos, radius, i, j)
+    members = np.concatenate([np.arange(n_fixed), n_fixed + np.flatnonzero(band)])
+    side = np.concatenate([np.full(n_fixed, -1), tri[band]])
+    a, b = _conflicts(pos[members], radius[members])
+    # Pairs on one triangle are the plane search's; pairs between fixed darts stay, as they were.
+    across = (side[a] != side[b]) | (side[a] < 0)
+    return np.concatenate([members[a[across]], i]), np.concatenate([members[b[across]], j])
+
+
+def _closer(pos, radius, a, b):
+    """The pairs ``(a, b)`` closer than the mean of their radii."""
     gap = pos[a] - pos[b]
     close = np.einsum("ij,ij->i", gap, gap) < (0.5 * (radius[a] + radius[b])) ** 2
     return a[close], b[close]
