@@ -1,8 +1,10 @@
 """The floor: a Python process that imports usd-core and writes a coat's arrays to a ``.usdc``.
 
-Run as a whole process: ``python benchmarks/floor.py HAIRS POINTS OUT.usdc``. It writes one
+Run as a whole process: ``python benchmarks/floor.py HAIRS POINTS OUT.usdc [CHUNK]``. It writes
 BasisCurves with the same arrays (types and sizes) as a ``usdhair process`` hair layer of ``HAIRS``
 curves and ``POINTS`` points, filled with cheap values: no hair is grown, only USD is paid for.
+With ``CHUNK`` the curves are cut into prims of that many, as the hair layer cuts large coats
+(``io.hair_prim.CHUNK_HAIRS``); without it they are one prim.
 """
 
 import sys
@@ -11,9 +13,20 @@ import numpy as np
 from pxr import Sdf, Usd, UsdGeom, Vt
 
 
-def main(hairs: int, points: int, out_path: str) -> None:
+def main(hairs: int, points: int, out_path: str, chunk: int = 0) -> None:
     stage = Usd.Stage.CreateInMemory()
-    curves = UsdGeom.BasisCurves.Define(stage, "/Mouse/Body_hair/curves")
+    if not chunk:
+        write_curves(stage, "/Mouse/Body_hair/curves", hairs, points)
+    else:
+        cuts = list(range(0, hairs, chunk)) + [hairs]
+        for k, (start, stop) in enumerate(zip(cuts[:-1], cuts[1:])):
+            share = points * stop // hairs - points * start // hairs
+            write_curves(stage, f"/Mouse/Body_hair/curves_{k:04d}", stop - start, share)
+    stage.GetRootLayer().Export(out_path)
+
+
+def write_curves(stage, path: str, hairs: int, points: int) -> None:
+    curves = UsdGeom.BasisCurves.Define(stage, path)
     curves.CreateTypeAttr(UsdGeom.Tokens.linear)
     counts = np.full(hairs, points // hairs, dtype=np.int32)
     counts[: points - counts.sum()] += 1
@@ -40,8 +53,7 @@ def main(hairs: int, points: int, out_path: str) -> None:
                               ("st", Sdf.ValueTypeNames.TexCoord2fArray,
                                Vt.Vec2fArray.FromNumpy(np.ascontiguousarray(per_hair[:, :2])))):
         primvars.CreatePrimvar(name, kind, uniform).Set(value)
-    stage.GetRootLayer().Export(out_path)
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]), int(sys.argv[2]), sys.argv[3])
+    main(int(sys.argv[1]), int(sys.argv[2]), sys.argv[3], *map(int, sys.argv[4:5]))

@@ -9,7 +9,8 @@ stage), ``floor`` and ``blender`` (the mouse coat beside the floor and Blender's
 Curves hair, interleaved),
 ``hairs`` (10k → 10M hairs on the mouse mesh), ``mesh`` (1k → 1.3M-face icospheres, 100k hairs),
 ``mesh-all`` (the two largest with vertex, face and edge constraints),
-``jobs`` (``--jobs 1`` against ``--jobs 2``). Wall times are medians of repeated child processes;
+``jobs`` (``--jobs 1`` against ``--jobs 2``), ``scale`` (10M hairs on the mouse beside the floor
+writing the same arrays in the same chunks, interleaved, with the pipeline's stages). Wall times are medians of repeated child processes;
 peak RSS is the child's own ``ru_maxrss`` from ``os.wait4``. ``--record`` appends the Markdown
 report to ``benchmarks/RESULTS.md``. The scratch files go to a temporary folder. The package is
 byte-compiled first, as ``pip install`` does, so children never pay for compiling it.
@@ -81,20 +82,25 @@ def with_count(source: Path, count: int, target: Path) -> Path:
 
 def coat_size(hair_layer: Path) -> tuple[int, int, int]:
     """``(hairs of the coats, curves written, points written)`` of a hair layer: the viewport proxies
-    (purpose proxy) are written too but are not more hairs. Read in a child so this process never
-    imports pxr."""
+    (purpose proxy) are written too but are not more hairs."""
+    return coat_prims(hair_layer)[:3]
+
+
+def coat_prims(hair_layer: Path) -> tuple[int, int, int, int]:
+    """:func:`coat_size` and the most curves a prim holds (the layer's chunking). Read in a child
+    so this process never imports pxr."""
     code = ("import sys; from pxr import Usd, UsdGeom\n"
-            "s = Usd.Stage.Open(sys.argv[1]); h = c = p = 0\n"
+            "s = Usd.Stage.Open(sys.argv[1]); h = c = p = m = 0\n"
             "for prim in s.TraverseAll():\n"
             "    curves = UsdGeom.BasisCurves(prim)\n"
             "    if curves and prim.GetName().startswith('curves'):\n"
-            "        n = len(curves.GetCurveVertexCountsAttr().Get()); c += n\n"
+            "        n = len(curves.GetCurveVertexCountsAttr().Get()); c += n; m = max(m, n)\n"
             "        h += 0 if curves.GetPurposeAttr().Get() == UsdGeom.Tokens.proxy else n\n"
             "        p += len(curves.GetPointsAttr().Get())\n"
-            "print(h, c, p)")
+            "print(h, c, p, m)")
     _, _, out = measured([sys.executable, "-c", code, str(hair_layer)])
-    hairs, curves, points = out.split()
-    return int(hairs), int(curves), int(points)
+    hairs, curves, points, most = out.split()
+    return int(hairs), int(curves), int(points), int(most)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -209,6 +215,42 @@ def _mesh_table(report, work: Path, levels, options: list[str]) -> None:
                                  ("import", "read", "field", "plan", "grow", "write", "save")) + " |")
 
 
+def bench_scale(report, args, work: Path) -> None:
+    """10M hairs (1M with ``--quick``) beside the floor that writes the same chunks, interleaved."""
+    count = 1_000_000 if args.quick else 10_000_000
+    pairs = 1 if args.quick else max(2, args.repeat // 3)
+    source = with_count(MOUSE, count, work / f"scale_{count}.usda")
+    out = work / "scale.hair.usdc"
+    _, _, line = measured([sys.executable, str(BENCH / "stages.py"), str(source), str(out)])
+    stages = json.loads(line)
+    hairs, curves, points, chunk = coat_prims(out)
+    commands = {"usdhair": usdhair("process", source, "-o", out),
+                "floor": [sys.executable, str(BENCH / "floor.py"), str(curves), str(points),
+                          str(work / "floor.usdc"), str(chunk)]}
+    times: dict = {name: [] for name in commands}
+    peaks: dict = {name: 0 for name in commands}
+    for _ in range(pairs):
+        for name, command in commands.items():
+            wall, peak, _ = measured(command)
+            times[name].append(wall)
+            peaks[name] = max(peaks[name], peak)
+    report.line(f"{hairs:,} hairs on the mouse ({curves:,} curves with the proxy, {points:,} points, "
+                f"prims of at most {chunk:,} curves), {pairs} interleaved pairs, whole processes:")
+    report.line("")
+    report.line("| process | median (s) | runs (s) | peak RSS (MiB) |")
+    report.line("|---|---:|---|---:|")
+    for name, runs in times.items():
+        report.line(f"| {name} | {statistics.median(runs):.2f} | {', '.join(f'{r:.2f}' for r in runs)} | "
+                    f"{peaks[name] / 2**20:.0f} |")
+    ratio = [a / b for a, b in zip(times["usdhair"], times["floor"])]
+    report.line("")
+    report.line(f"usdhair ÷ floor = {statistics.median(ratio):.2f} wall (pair by pair; target ≤ 2), "
+                f"peak {peaks['usdhair'] / max(peaks['floor'], 1):.2f} (target ≤ 1.25)  ")
+    report.line("Stages of one more run (s): " + ", ".join(f"{k} {stages[k]:.1f}" for k in
+                                                        ("import", "read", "field", "plan", "grow", "write",
+                                                         "save", "total")))
+
+
 def bench_jobs(report, args, work: Path) -> None:
     report.line("| coat | --jobs 1 (s) | --jobs 2 (s) | ratio |")
     report.line("|---|---:|---:|---:|")
@@ -224,7 +266,8 @@ def bench_jobs(report, args, work: Path) -> None:
 
 
 BENCHMARKS = {"help": bench_help, "table2": bench_table2, "floor": bench_mouse, "blender": bench_mouse,
-              "hairs": bench_hairs, "mesh": bench_mesh, "mesh-all": bench_mesh_all, "jobs": bench_jobs}
+              "hairs": bench_hairs, "mesh": bench_mesh, "mesh-all": bench_mesh_all, "jobs": bench_jobs,
+              "scale": bench_scale}
 
 
 class Report:
