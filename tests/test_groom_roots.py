@@ -94,8 +94,7 @@ def test_threaded_pair_search_finds_every_pair_once(monkeypatch):
     expected = cKDTree(pos).query_pairs(0.3, output_type="ndarray")
     monkeypatch.setattr(roots, "_SPLIT_POINTS", 100)
     for threads in (1, 2, 3):
-        monkeypatch.setattr(roots, "SEARCH_THREADS", threads)
-        a, b = roots._pairs(pos, 0.3)
+        a, b = roots._pairs(pos, 0.3, threads)
         found = np.sort(np.c_[a, b], axis=1)
         assert len(found) == len(expected)
         np.testing.assert_array_equal(np.unique(found, axis=0), np.unique(expected, axis=0))

@@ -58,7 +58,7 @@ def test_same_darts_across_folds_sharper_than_a_right_angle():
     np.testing.assert_array_equal(on_skin, in_space)
 
 
-def test_every_close_pair_on_a_triangle_is_found():
+def test_the_pairs_on_a_triangle_are_those_closer_than_their_mean_radius():
     mesh = torus(12, 6, 10.0, 3.5)
     tri, bary, pos, radius = candidates(mesh, 3000, 3, varying=True)
     i, j = pairs_within_triangles(TrianglePlanes.of(mesh), tri, bary, radius)
@@ -66,9 +66,9 @@ def test_every_close_pair_on_a_triangle_is_found():
     assert len(found) == len(i)                   # each pair once
     pairs = cKDTree(pos).query_pairs(radius.max(), output_type="ndarray")
     a, b = pairs[:, 0], pairs[:, 1]
-    close = (np.linalg.norm(pos[a] - pos[b], axis=1) < np.maximum(radius[a], radius[b])) & (tri[a] == tri[b])
+    close = (np.linalg.norm(pos[a] - pos[b], axis=1) < 0.5 * (radius[a] + radius[b])) & (tri[a] == tri[b])
     expected = {(min(p, q), max(p, q)) for p, q in zip(a[close].tolist(), b[close].tolist())}
-    assert expected and expected <= found
+    assert len(expected) > 100 and found == expected
 
 
 def test_two_sheets_pressed_together_each_keep_their_density():

@@ -218,13 +218,15 @@ def greedy_disks(pos: np.ndarray, radius: np.ndarray, priority: np.ndarray,
     return kept
 
 
-def _conflicts(pos: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Pairs ``(a, b)`` of candidates closer than the mean of their radii, each pair once."""
+def _conflicts(pos: np.ndarray, radius: np.ndarray, threads: int = SEARCH_THREADS
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs ``(a, b)`` of candidates closer than the mean of their radii, each pair once (the
+    search in space, on up to ``threads`` threads)."""
     if len(pos) < 2:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
     octave = np.floor(np.log2(radius / radius.min())).astype(np.int64)
     if octave.max() == 0:
-        a, b = _pairs(pos, radius.max())
+        a, b = _pairs(pos, radius.max(), threads)
     else:
         # Radii spanning octaves: search each octave's pairs with lower octaves at its own radius,
         # so that dense places are not searched at the radius of sparse ones.
@@ -242,15 +244,23 @@ def _conflicts(pos: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndar
 
 def _surface_conflicts(pos, radius, n_fixed, planes, tri, bary, band):
     """:func:`_conflicts` of ``n_fixed`` fixed darts (band points of other triangles) and then the
-    candidates on triangles ``tri``: pairs on one triangle on its plane, the others among the band."""
-    i, j = (n_fixed + k for k in pairs_within_triangles(planes, tri, bary, radius[n_fixed:]))
-    i, j = _closer(pos, radius, i, j)
+    candidates on triangles ``tri``: pairs on one triangle on its plane, the others among the band
+    (the two searches side by side when the candidates are many: numpy releases the GIL)."""
     members = np.concatenate([np.arange(n_fixed), n_fixed + np.flatnonzero(band)])
     side = np.concatenate([np.full(n_fixed, -1), tri[band]])
-    a, b = _conflicts(pos[members], radius[members])
+    within = lambda: pairs_within_triangles(planes, tri, bary, radius[n_fixed:])   # noqa: E731
+    if SEARCH_THREADS > 1 and len(tri) >= _SPLIT_POINTS:
+        with ThreadPoolExecutor(1) as pool:
+            on_plane = pool.submit(within)
+            a, b = _conflicts(pos[members], radius[members], threads=1)
+            i, j = on_plane.result()
+    else:
+        a, b = _conflicts(pos[members], radius[members])
+        i, j = within()
     # Pairs on one triangle are the plane search's; pairs between fixed darts stay, as they were.
     across = (side[a] != side[b]) | (side[a] < 0)
-    return np.concatenate([members[a[across]], i]), np.concatenate([members[b[across]], j])
+    return (np.concatenate([members[a[across]], n_fixed + i]),
+            np.concatenate([members[b[across]], n_fixed + j]))
 
 
 def _closer(pos, radius, a, b):
@@ -260,15 +270,15 @@ def _closer(pos, radius, a, b):
     return a[close], b[close]
 
 
-def _pairs(pos: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
+def _pairs(pos: np.ndarray, r: float, threads: int) -> tuple[np.ndarray, np.ndarray]:
     """Pairs ``(a, b)`` of points closer than ``r`` scene units, each once.
 
-    The points are cut into ``SEARCH_THREADS`` slabs along their longest extent, each grown by
+    The points are cut into ``threads`` slabs along their longest extent, each grown by
     ``r`` so that it holds every pair whose lower end lies in it, and the slabs are searched at
     once (numpy releases the GIL on the large array operations). The pairs are a set: the same
     whatever the number of slabs.
     """
-    slabs = SEARCH_THREADS if len(pos) >= _SPLIT_POINTS else 1
+    slabs = threads if len(pos) >= _SPLIT_POINTS else 1
     if slabs == 1:
         return close_pairs(pos, r)
     x = pos[:, int(np.argmax(np.ptp(pos, axis=0)))]

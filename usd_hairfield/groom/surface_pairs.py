@@ -78,8 +78,8 @@ _PLANES: "weakref.WeakKeyDictionary[TriMesh, TrianglePlanes]" = weakref.WeakKeyD
 
 def pairs_within_triangles(planes: TrianglePlanes, tri: np.ndarray, bary: np.ndarray,
                            radius: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Index pairs ``(i, j)`` of candidates on the same triangle that may be closer than the larger
-    of their radii: every pair that is, each once, and some that are not (the caller measures).
+    """Index pairs ``(i, j)`` of candidates on the same triangle closer than the mean of their
+    radii, each pair once (measured on the triangle's plane).
 
     ``tri`` (c,), ``bary`` (c, 3) and ``radius`` (c,) are the candidates' triangles, barycentric
     coordinates and conflict radii (scene units).
@@ -103,8 +103,9 @@ def pairs_within_triangles(planes: TrianglePlanes, tri: np.ndarray, bary: np.nda
     # Along a strip the key rises from its number by at most a half: strip first, then u.
     key = strip + 0.5 * u / np.maximum(length, 1e-300)
     order = np.argsort(key)
-    key, strip, u, reach, length, last_strip = (a[order] for a in (key, strip, u, reach, length,
-                                                                     last_strip))
+    v = bary[:, 2] * planes.c_v[tri]
+    key, strip, u, v, reach, length, last_strip, radius = (
+        a[order] for a in (key, strip, u, v, reach, length, last_strip, radius))
     n = len(key)
     parts_i, parts_j = [], []
     # The same strip: the following candidates while they are less than a radius further along.
@@ -131,7 +132,10 @@ def pairs_within_triangles(planes: TrianglePlanes, tri: np.ndarray, bary: np.nda
         parts_i.append(i)
         parts_j.append(j)
         j = j + 1
-    return order[np.concatenate(parts_i)], order[np.concatenate(parts_j)]
+    i, j = np.concatenate(parts_i), np.concatenate(parts_j)
+    du, dv = u[i] - u[j], v[i] - v[j]
+    close = du * du + dv * dv < (0.5 * (radius[i] + radius[j])) ** 2
+    return order[i[close]], order[j[close]]
 
 
 def near_edges(mesh: TriMesh, planes: TrianglePlanes, tri: np.ndarray, bary: np.ndarray,

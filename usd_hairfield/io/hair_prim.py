@@ -124,6 +124,7 @@ def author_hair(stage: Usd.Stage, hair: MeshHair, motion: CurvesMotion) -> Autho
         for type_name, n in zip(coat.type_names, np.bincount(coat.type_id,
                                                              minlength=len(coat.type_names))):
             hairs_per_type[type_name] = hairs_per_type.get(type_name, 0) + int(n)
+        del coat, curves                                # before the next chunk grows
     if proxy_path is not None:
         _hair_curves(prim, proxy_path, hair.proxy(), source, motion).CreatePurposeAttr(UsdGeom.Tokens.proxy)
     if hair.tangent_field is not None:

@@ -16,6 +16,7 @@ from ..progress import Progress
 from . import distributed
 from ..schema import rules
 from .jobs import MeshJob, SolvedMesh, groomable_meshes, read_job, solve_job
+from .memory import release_free_memory
 from .motion import Motion
 from .options import ProcessOptions
 from .parallel import grow_chunks, parallel_map, worker_count
@@ -64,6 +65,7 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
         motion.prepare(mesh_jobs)
         solved = (tasks.map(solve_job, mesh_jobs) if opts.scheduler
                   else parallel_map(solve_job, mesh_jobs, jobs))
+        release_free_memory()                           # the planning's temporaries
         results = []
         with Progress(sum(mesh.plan.n_hairs for mesh in solved) or 1, "usdhair: grooming",
                       enabled=opts.progress) as bar:
@@ -114,4 +116,6 @@ def _advancing(coats, ranges: list, bar: Progress, gatherer: ProxyGatherer):
     for coat, (name, start, stop) in zip(coats, ranges):
         gatherer.take(coat, start)
         yield name, coat
+        del coat                                        # written: the next chunk may reuse its memory
+        release_free_memory()
         bar.advance(stop - start)
