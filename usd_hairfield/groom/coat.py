@@ -242,10 +242,18 @@ def allocate_types(types: tuple[HairType, ...], region_id: np.ndarray, region_na
     return type_id
 
 
+#: Hairs grown at once within a chunk: their (hair, segment) temporaries stay in the processor's
+#: caches. A million mouse hairs grow 2.2× faster in blocks of 64k than at once, byte for byte the
+#: same (``benchmarks/RESULTS.md``).
+GROW_BLOCK = 65_536
+
+
 def grow_chunk(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, start: int, stop: int) -> Coat:
-    """The curves of hairs ``[start, stop)`` of the plan."""
-    start, stop = max(0, int(start)), min(plan.n_hairs, int(stop))
-    return grow_hairs(mesh, field, plan, np.arange(start, max(start, stop), dtype=np.int64))
+    """The curves of hairs ``[start, stop)`` of the plan (grown :data:`GROW_BLOCK` at a time)."""
+    start = max(0, int(start))
+    stop = max(start, min(plan.n_hairs, int(stop)))
+    return Coat.join([grow_hairs(mesh, field, plan, np.arange(a, min(a + GROW_BLOCK, stop), dtype=np.int64))
+                      for a in range(start, max(stop, start + 1), GROW_BLOCK)])
 
 
 def grow_hairs(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, index: np.ndarray) -> Coat:
