@@ -105,7 +105,9 @@ def test_seam_sees_every_placed_root_within_the_margin():
     placed = [rng.random((2000, 3)) * [10.0, 10.0, 0.1] for _ in range(2)]
     radius = [np.full(2000, 0.2), np.full(2000, 0.3)]
     block = rng.random((500, 3)) * [3.0, 3.0, 0.1] + [6.0, 2.0, 0.0]
-    near_pos, near_radius = roots._near(placed, radius, block, 0.5)
+    far = roots.Placed.of(rng.random((100, 3)) + [20.0, 0.0, 0.0], np.full(100, 0.2))   # bounds miss
+    near_pos, near_radius = roots._near([roots.Placed.of(p, r) for p, r in zip(placed, radius)] + [far],
+                                        block, 0.5)
     everything = np.concatenate(placed)
     within = cKDTree(block).query(everything, distance_upper_bound=0.5)[0] < 0.5
     chosen = {tuple(p) for p in near_pos}

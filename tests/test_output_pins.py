@@ -32,9 +32,9 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "paper"
 
 PINNED_HAIR_LAYERS = {
     "kappa0_plane": "d66a8880929ba0bb529f9c3b74e9ab623153b4fb70bb744872b6dd26f517294f",
-    "kappa1_icosphere": "ff53b3b5ca9449bf184d89ead8770a6ae5e2e4ee3f4c767a9aaa76bee439d0db",
-    "kappa2_sphere": "a6106e30adee15c96dab37f434e6ecb64295cd909ca3303ea0fb71fcec3fef60",
-    "kappa3_mouse": "b367b6e449eac3d0792fedf07eed7be6861c977a2d09d5b740fedf9c9ebf28cd",
+    "kappa1_icosphere": "0d9c3494e42fb619b6c4673cfaf34f34295bbca75689b2fd14511ac15d6be2fc",
+    "kappa2_sphere": "9daf250867e120ff87b7dfd574a49171850f73616df60bfd0662301757ffa317",
+    "kappa3_mouse": "d676300003108fa43574f9dcc4b56e85fb7375945b88421059e8155f7cd9ce7a",
     "regions_maps_guides": "0c40102fa9e5d29e2b2844181a5cab7d159cab178a295691aaf2937fa69aa16a",
 }
 PINNED_DIRECTION_MAP = "2fd2fe7c25af1dc8bc849abe107aa734ae0635b38a4d69089833ed42ff7a2fa4"

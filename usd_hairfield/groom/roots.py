@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import os
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -39,9 +40,11 @@ SEARCH_THREADS = min(2, os.cpu_count() or 1)
 _SPLIT_POINTS = 50_000
 #: Cube size, in seam margins, of the grid that finds the placed roots next to a block.
 _NEAR_CELLS = 4
-#: Roots sampled together; larger coats go block by block (memory ~400 bytes per root of a block,
-#: of which ~300 are numpy arrays).
-BLOCK_HAIRS = 500_000
+#: Roots sampled together; larger coats go block by block (~400 bytes per root of a block, of
+#: which ~300 are numpy arrays). Blocks this small keep those arrays in the processor's caches: 2M
+#: mouse roots take 1.8 s in blocks of 64k against 3.1 s in blocks of 500k, as evenly spread (the
+#: nearest-neighbour spacing's coefficient of variation 0.240 either way; ``benchmarks/RESULTS.md``).
+BLOCK_HAIRS = 65_536
 
 
 def white_noise_roots(density: DensityField, n: int, rng: np.random.Generator
@@ -74,7 +77,7 @@ def blue_noise_roots(density: DensityField, n: int, rng: np.random.Generator
     expected = density.area_mm2 * density.corner.mean(axis=1)
     blocks = _blocks(mesh, expected, n)
     wanted = allocate(n, [expected[b].sum() for b in blocks])
-    done_pos, done_radius, parts = [], [], []
+    done, parts = [], []
     for triangles, count, block_rng in zip(blocks, wanted, rng.spawn(len(blocks))):
         if count == 0:
             continue
@@ -85,13 +88,12 @@ def blue_noise_roots(density: DensityField, n: int, rng: np.random.Generator
         band = near_edges(mesh, planes, tri, bary, radius)
         # Only roots near edges can conflict with another triangle's: those of earlier blocks near
         # this block's band are its fixed darts, and this block's own keep them for the next ones.
-        fixed_pos, fixed_radius = _near(done_pos, done_radius, pos[band], 2.0 * radius.max())
+        fixed_pos, fixed_radius = _near(done, pos[band], 2.0 * radius.max())
         kept = dart_throw(pos, radius, fixed_pos, fixed_radius, int(count), block_rng,
                           surface=(planes, tri, bary, band))
         parts.append((tri[kept], bary[kept]))
         edge_kept = kept[band[kept]]
-        done_pos.append(pos[edge_kept])
-        done_radius.append(radius[edge_kept])
+        done.append(Placed.of(pos[edge_kept], radius[edge_kept]))
     if not parts:
         return np.zeros(0, dtype=np.int64), np.zeros((0, 3))
     return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
@@ -158,11 +160,12 @@ def _morton(cell: np.ndarray) -> np.ndarray:
     return code
 
 
-def _near(done_pos: list, done_radius: list, pos: np.ndarray, margin: float):
+def _near(done: list[Placed], pos: np.ndarray, margin: float):
     """The placed roots near ``pos``: those in a cube of ``_NEAR_CELLS`` × ``margin`` next to one
     holding a point of ``pos``, so that a block meets the shell of placed roots around it rather
-    than everything in its bounding box (blocks of a curled-up skin have big, overlapping boxes)."""
-    if not done_pos or not len(pos):
+    than everything in its bounding box (blocks of a curled-up skin have big, overlapping boxes);
+    blocks whose bounds miss the box around ``pos`` are not looked at."""
+    if not done or not len(pos):
         return np.zeros((0, 3)), np.zeros(0)
     size = _NEAR_CELLS * margin
     low, high = pos.min(axis=0) - size, pos.max(axis=0) + size
@@ -171,8 +174,11 @@ def _near(done_pos: list, done_radius: list, pos: np.ndarray, margin: float):
     step = np.array([-1, 0, 1])
     offsets = (step[:, None, None] + dims[0] * (step[None, :, None] + dims[1] * step[None, None, :])).ravel()
     occupied = np.unique((np.unique(_cell_key(pos, low, size, dims))[:, None] + offsets).ravel())
-    chosen_pos, chosen_radius = [], []
-    for placed, radius in zip(done_pos, done_radius):
+    chosen_pos, chosen_radius = [np.zeros((0, 3))], [np.zeros(0)]
+    for block in done:
+        if np.any(block.low > high) or np.any(block.high < low):
+            continue
+        placed, radius = block.pos, block.radius
         inside = np.flatnonzero(_in_box(placed, low, high))
         key = _cell_key(placed[inside], low, size, dims)
         slot = np.minimum(np.searchsorted(occupied, key), len(occupied) - 1)
@@ -180,6 +186,23 @@ def _near(done_pos: list, done_radius: list, pos: np.ndarray, margin: float):
         chosen_pos.append(placed[inside])
         chosen_radius.append(radius[inside])
     return np.concatenate(chosen_pos), np.concatenate(chosen_radius)
+
+
+@dataclass(frozen=True, eq=False)
+class Placed:
+    """A block's roots near triangle edges (``pos`` (k, 3), ``radius`` (k,)) and their bounds, for
+    the blocks after it."""
+
+    pos: np.ndarray
+    radius: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
+
+    @classmethod
+    def of(cls, pos: np.ndarray, radius: np.ndarray) -> "Placed":
+        low = pos.min(axis=0) if len(pos) else np.full(3, np.inf)
+        high = pos.max(axis=0) if len(pos) else np.full(3, -np.inf)
+        return cls(pos, radius, low, high)
 
 
 def _in_box(points: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
