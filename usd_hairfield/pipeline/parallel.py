@@ -10,7 +10,7 @@ import os
 
 import numpy as np
 
-from ..groom.coat import Coat, grow_chunk
+from ..groom.coat import GROW_BLOCK, Coat, grow_chunk
 
 #: ``--jobs 0`` uses one process per core, at most this many.
 MAX_AUTO_JOBS = 4
@@ -48,9 +48,9 @@ def grow_chunks(mesh, tangent_field, plan, ranges: list[tuple[int, int]], jobs: 
     With a ``runner`` (:class:`.distributed.DaskRunner`) every chunk grows as a task on its
     workers, which get the mesh, field and plan once. Else, with ``jobs`` > 1, the chunks grow in
     forked worker processes. Either way a single large range is cut into as many pieces as there
-    are workers, grown side by side and joined. In one process each chunk grows in
-    :data:`GROW_THREADS` threaded pieces: numpy releases the GIL on the large array operations of
-    the shapes, so the cores share the work without copying anything.
+    are workers, grown side by side and joined. In one process each chunk's blocks grow in
+    :data:`GROW_THREADS` threads: numpy releases the GIL on the large array operations of the
+    shapes, so the cores share the work without copying anything.
     """
     hairs = sum(stop - start for start, stop in ranges)
     if runner is not None:
@@ -137,10 +137,15 @@ def cut_range(start: int, stop: int, parts: int) -> list[tuple[int, int]]:
 
 
 def _grow_threaded(mesh, tangent_field, plan, start: int, stop: int):
+    """One chunk grown by :data:`GROW_THREADS` threads taking its blocks of ``GROW_BLOCK`` hairs
+    in turn, joined once."""
     if GROW_THREADS <= 1 or stop - start < MIN_THREADED_HAIRS:
         return grow_chunk(mesh, tangent_field, plan, start, stop)
     from concurrent.futures import ThreadPoolExecutor
 
+    # At least one block per thread: a chunk of fewer than two blocks is halved.
+    step = min(GROW_BLOCK, -(-(stop - start) // GROW_THREADS))
+    blocks = [(a, min(a + step, stop)) for a in range(start, stop, step)]
     with ThreadPoolExecutor(GROW_THREADS) as threads:
-        return Coat.join(list(threads.map(lambda piece: grow_chunk(mesh, tangent_field, plan, *piece),
-                                          cut_range(start, stop, GROW_THREADS))))
+        return Coat.join(list(threads.map(lambda block: grow_chunk(mesh, tangent_field, plan, *block),
+                                          blocks)))
