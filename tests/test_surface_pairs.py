@@ -12,7 +12,7 @@ from scipy.spatial import cKDTree
 from meshes import folded_sheet, grid_plane, torus
 from usd_hairfield.groom import CoatRequest, roots
 from usd_hairfield.groom.density import density_field
-from usd_hairfield.groom.surface_pairs import TrianglePlanes, near_edges, pairs_within_triangles
+from usd_hairfield.groom.surface_pairs import TrianglePlanes, pairs_within_triangles
 from usd_hairfield.mesh.topology import build_trimesh
 
 
@@ -37,13 +37,11 @@ def candidates(mesh, n, seed, varying=False):
 
 def both_ways(mesh, n, seed, varying=False):
     tri, bary, pos, radius = candidates(mesh, n, seed, varying)
-    planes = TrianglePlanes.of(mesh)
-    band = near_edges(mesh, planes, tri, bary, radius)
+    skin = roots.on_skin(mesh, TrianglePlanes.of(mesh), tri, bary, radius)
     fixed = np.zeros((0, 3)), np.zeros(0)
     in_space = roots.dart_throw(pos, radius, *fixed, n, np.random.default_rng(seed))
-    on_skin = roots.dart_throw(pos, radius, *fixed, n, np.random.default_rng(seed),
-                               surface=(planes, tri, bary, band))
-    return in_space, on_skin, band
+    on_skin = roots.dart_throw(pos, radius, *fixed, n, np.random.default_rng(seed), skin)
+    return in_space, on_skin, skin.band
 
 
 def test_same_darts_as_the_search_in_space_on_a_curved_skin():

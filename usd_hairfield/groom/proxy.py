@@ -18,8 +18,8 @@ from dataclasses import replace
 import numpy as np
 
 from .density import DensityField
-from .roots import CANDIDATES_PER_HAIR, RADIUS_FACTOR, dart_throw
-from .surface_pairs import TrianglePlanes, near_edges
+from .roots import CANDIDATES_PER_HAIR, RADIUS_FACTOR, dart_throw, on_skin
+from .surface_pairs import TrianglePlanes
 
 
 def proxy_subset(density: DensityField, root_triangle: np.ndarray, root_barycentric: np.ndarray,
@@ -45,9 +45,8 @@ def proxy_subset(density: DensityField, root_triangle: np.ndarray, root_barycent
     pos = np.einsum("ij,ijk->ik", bary, mesh.points[mesh.triangles[tri]])
     rho = density.at(tri, bary, pos) * (wanted / density.expected_hairs)   # proxy hairs/mm²
     radius = RADIUS_FACTOR / np.sqrt(np.maximum(rho, 1e-300)) / density.mm_per_unit
-    planes = TrianglePlanes.of(mesh)
     kept = dart_throw(pos, radius, np.zeros((0, 3)), np.zeros(0), wanted, rng,
-                      surface=(planes, tri, bary, near_edges(mesh, planes, tri, bary, radius)))
+                      on_skin(mesh, TrianglePlanes.of(mesh), tri, bary, radius))
     return candidates[kept].astype(np.int64)
 
 

@@ -77,26 +77,48 @@ def blue_noise_roots(density: DensityField, n: int, rng: np.random.Generator
     expected = density.area_mm2 * density.corner.mean(axis=1)
     blocks = _blocks(mesh, expected, n)
     wanted = allocate(n, [expected[b].sum() for b in blocks])
-    done, parts = [], []
-    for triangles, count, block_rng in zip(blocks, wanted, rng.spawn(len(blocks))):
-        if count == 0:
-            continue
-        tri, bary, pos, rho = draw_candidates(density, int(np.ceil(CANDIDATES_PER_HAIR * count)), block_rng,
-                                  triangles)
+    work = [(triangles, int(count), block_rng) for triangles, count, block_rng
+            in zip(blocks, wanted, rng.spawn(len(blocks))) if count > 0]
+
+    def candidates(block) -> tuple:
+        """A block's candidates and their conflicts on the skin: what needs no other block."""
+        triangles, count, block_rng = block
+        tri, bary, pos, rho = draw_candidates(density, int(np.ceil(CANDIDATES_PER_HAIR * count)),
+                                              block_rng, triangles)
         rho *= n / density.expected_hairs                                   # target hairs/mm²
         radius = RADIUS_FACTOR / np.sqrt(np.maximum(rho, 1e-300)) / density.mm_per_unit
-        band = near_edges(mesh, planes, tri, bary, radius)
+        return tri, bary, pos, radius, on_skin(mesh, planes, tri, bary, radius)
+
+    done, parts = [], []
+    # The next block's candidates are drawn while this one's darts are thrown (each block has its
+    # own generator, used in the same order either way: the roots do not depend on the threads).
+    for (_, count, block_rng), (tri, bary, pos, radius, skin) in zip(work, _ahead(candidates, work)):
         # Only roots near edges can conflict with another triangle's: those of earlier blocks near
         # this block's band are its fixed darts, and this block's own keep them for the next ones.
-        fixed_pos, fixed_radius = _near(done, pos[band], 2.0 * radius.max())
-        kept = dart_throw(pos, radius, fixed_pos, fixed_radius, int(count), block_rng,
-                          surface=(planes, tri, bary, band))
+        fixed_pos, fixed_radius = _near(done, pos[skin.band], 2.0 * radius.max())
+        kept = dart_throw(pos, radius, fixed_pos, fixed_radius, count, block_rng, skin,
+                          threads=1 if len(work) > 1 else SEARCH_THREADS)
         parts.append((tri[kept], bary[kept]))
-        edge_kept = kept[band[kept]]
+        edge_kept = kept[skin.band[kept]]
         done.append(Placed.of(pos[edge_kept], radius[edge_kept]))
     if not parts:
         return np.zeros(0, dtype=np.int64), np.zeros((0, 3))
     return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+
+def _ahead(function, items: list):
+    """Yield ``function(item)`` for every item in order, the next one computed in a thread
+    meanwhile (with one search thread, or a single item: one after the other)."""
+    if SEARCH_THREADS < 2 or len(items) < 2:
+        yield from map(function, items)
+        return
+    with ThreadPoolExecutor(1) as pool:
+        coming = pool.submit(function, items[0])
+        for item in items[1:]:
+            result = coming.result()
+            coming = pool.submit(function, item)
+            yield result
+        yield coming.result()
 
 
 def require_hairs(density: DensityField, n: int) -> None:
@@ -104,17 +126,18 @@ def require_hairs(density: DensityField, n: int) -> None:
         raise ConstraintError("the hair density is zero everywhere on the mesh: no hair can grow")
 
 
-def dart_throw(pos, radius, fixed_pos, fixed_radius, n, rng, surface=None) -> np.ndarray:
+def dart_throw(pos, radius, fixed_pos, fixed_radius, n, rng, skin: "SkinPairs | None" = None,
+               threads: int = SEARCH_THREADS) -> np.ndarray:
     """Sorted indices of exactly ``n`` candidates (``n`` ≤ their number), blue noise around the fixed.
 
-    Without ``surface`` the conflicts are searched in space; with the candidates' ``(planes,
-    triangle, barycentric, band)`` on the skin (:mod:`.surface_pairs`), the fixed darts being band
-    points of other triangles.
+    Without ``skin`` the conflicts are searched in space; with the candidates' :class:`SkinPairs`
+    (:func:`on_skin`) only the band's are, the fixed darts being band points of other triangles.
+    The search in space uses up to ``threads`` threads.
     """
     priority = np.concatenate([np.arange(-len(fixed_pos), 0), rng.permutation(len(pos))])
     both_pos, both_radius = np.concatenate([fixed_pos, pos]), np.concatenate([fixed_radius, radius])
-    conflicts = (_conflicts(both_pos, both_radius) if surface is None
-                 else _surface_conflicts(both_pos, both_radius, len(fixed_pos), *surface))
+    conflicts = (_conflicts(both_pos, both_radius, threads) if skin is None
+                 else _skin_conflicts(both_pos, both_radius, len(fixed_pos), skin, threads))
     keep = greedy_disks(both_pos, both_radius, priority, conflicts)[len(fixed_pos):]
     priority = priority[len(fixed_pos):]
     kept = np.flatnonzero(keep)
@@ -265,25 +288,34 @@ def _conflicts(pos: np.ndarray, radius: np.ndarray, threads: int = SEARCH_THREAD
     return _closer(pos, radius, a, b)
 
 
-def _surface_conflicts(pos, radius, n_fixed, planes, tri, bary, band):
+@dataclass(frozen=True, eq=False)
+class SkinPairs:
+    """Candidates' conflicts found on the skin: their triangles ``tri`` (c,), the ``band`` (c,) bool
+    of those that may conflict with another triangle's, and the conflicting pairs ``(i, j)`` on one
+    triangle (:mod:`.surface_pairs`)."""
+
+    tri: np.ndarray
+    band: np.ndarray
+    i: np.ndarray
+    j: np.ndarray
+
+
+def on_skin(mesh, planes: TrianglePlanes, tri, bary, radius) -> SkinPairs:
+    """The :class:`SkinPairs` of candidates at ``(tri, bary)`` with conflict radii ``radius``."""
+    return SkinPairs(tri, near_edges(mesh, planes, tri, bary, radius),
+                     *pairs_within_triangles(planes, tri, bary, radius))
+
+
+def _skin_conflicts(pos, radius, n_fixed, skin: SkinPairs, threads: int):
     """:func:`_conflicts` of ``n_fixed`` fixed darts (band points of other triangles) and then the
-    candidates on triangles ``tri``: pairs on one triangle on its plane, the others among the band
-    (the two searches side by side when the candidates are many: numpy releases the GIL)."""
-    members = np.concatenate([np.arange(n_fixed), n_fixed + np.flatnonzero(band)])
-    side = np.concatenate([np.full(n_fixed, -1), tri[band]])
-    within = lambda: pairs_within_triangles(planes, tri, bary, radius[n_fixed:])   # noqa: E731
-    if SEARCH_THREADS > 1 and len(tri) >= _SPLIT_POINTS:
-        with ThreadPoolExecutor(1) as pool:
-            on_plane = pool.submit(within)
-            a, b = _conflicts(pos[members], radius[members], threads=1)
-            i, j = on_plane.result()
-    else:
-        a, b = _conflicts(pos[members], radius[members])
-        i, j = within()
+    candidates of ``skin``: its pairs on one triangle, and those of the band searched in space."""
+    members = np.concatenate([np.arange(n_fixed), n_fixed + np.flatnonzero(skin.band)])
+    side = np.concatenate([np.full(n_fixed, -1), skin.tri[skin.band]])
+    a, b = _conflicts(pos[members], radius[members], threads)
     # Pairs on one triangle are the plane search's; pairs between fixed darts stay, as they were.
     across = (side[a] != side[b]) | (side[a] < 0)
-    return (np.concatenate([members[a[across]], n_fixed + i]),
-            np.concatenate([members[b[across]], n_fixed + j]))
+    return (np.concatenate([members[a[across]], n_fixed + skin.i]),
+            np.concatenate([members[b[across]], n_fixed + skin.j]))
 
 
 def _closer(pos, radius, a, b):
