@@ -1,10 +1,15 @@
 """Write an icosphere asset for the mesh benchmark:
-``python benchmarks/make_icosphere.py LEVEL HAIRS OUT [--all-constraints]``.
+``python benchmarks/make_icosphere.py LEVEL HAIRS OUT [--all-constraints] [--radius R]``.
 
 Level ``L`` has ``20·4^L`` triangles (level 8: 1,310,720). The sphere has radius 5 (cm; metersPerUnit
-0.01), the mouse preset, ``HAIRS`` hairs, a source at the north pole and a sink at the south pole.
+0.01; ``--radius`` another), the mouse preset, ``HAIRS`` hairs, a source at the north pole and a sink at the south pole.
 ``--all-constraints`` adds every other kind: a vortex on the equator's face at +x and a line of
 "along" edges (eastwards) around the equator, so the field stage takes its edge-constraint path.
+
+At level 8 a mouse hair on the 5 cm sphere reaches over dozens of edges, so the coat takes the long-fur
+growth over the skin; ``--radius 500`` keeps the hairs shorter than five edges (the straight growth),
+so a whole process times the field stage rather than the growth (the field solve does not depend on
+the scale).
 """
 
 import sys
@@ -21,8 +26,8 @@ from usd_hairfield.authoring import (  # noqa: E402
     apply_hair_field, set_edge_constraints, set_face_constraints, set_vertex_constraints)
 
 
-def main(level: int, hairs: int, out_path: str, all_constraints: bool = False) -> None:
-    points, faces = icosphere_arrays(level, radius=5.0)
+def main(level: int, hairs: int, out_path: str, all_constraints: bool = False, radius: float = 5.0) -> None:
+    points, faces = icosphere_arrays(level, radius=radius)
     stage = Usd.Stage.CreateNew(out_path)
     UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
     UsdGeom.SetStageMetersPerUnit(stage, 0.01)
@@ -52,4 +57,6 @@ def _equator_edges(points: np.ndarray, faces: np.ndarray) -> list:
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]), int(sys.argv[2]), sys.argv[3], "--all-constraints" in sys.argv[4:])
+    options = sys.argv[4:]
+    main(int(sys.argv[1]), int(sys.argv[2]), sys.argv[3], "--all-constraints" in options,
+         float(options[options.index("--radius") + 1]) if "--radius" in options else 5.0)

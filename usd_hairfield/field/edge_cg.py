@@ -38,8 +38,9 @@ MAX_HARMONIC_FORMS = 16
 def edge_cg(mesh: TriMesh, constraints: FieldConstraints, dense: bool = False) -> tuple[np.ndarray, int]:
     """Equation 1 with edge constraints: ``(one_form, iterations)``.
 
-    The preconditioner is M's own inverse in the split's terms, plus Jacobi for the rest (the edges'
-    penalty, harmonic forms). On a sphere or disc every 1-form is ``d0 α + D d1ᵀ β`` and the two parts
+    The preconditioner is M's own inverse in the split's terms, plus Jacobi for what the split
+    misses (degenerate triangles, clamped cot weights, harmonic forms beyond ``MAX_HARMONIC_FORMS``;
+    :func:`split_inverse_is_exact`). On a sphere or disc every 1-form is ``d0 α + D d1ᵀ β`` and the two parts
     are M-orthogonal (``d1 d0 = 0``), with ``d0ᵀ M d0 = L ⋆0⁻¹ L`` and ``(D d1ᵀ)ᵀ M (D d1ᵀ) = K ⋆2 K``
     when D = ⋆1⁻¹; so ``M⁻¹ = d0 L⁻¹ ⋆0 L⁻¹ d0ᵀ + D d1ᵀ K⁻¹ ⋆2⁻¹ K⁻¹ d1 D``. Each L⁻¹ and K⁻¹ is a
     loose multigrid CG (``INNER_RTOL``) — or, with ``dense``, a dense solve (the small-mesh backend;
@@ -56,6 +57,9 @@ def edge_cg(mesh: TriMesh, constraints: FieldConstraints, dense: bool = False) -
     # the solution: without them in the preconditioner CG stops on the residual far from the answer.
     harmonic = harmonic_basis(problems, count) if 0 < count <= MAX_HARMONIC_FORMS else np.zeros((len(x), 0))
     harmonic_matrix = harmonic.T @ np.column_stack([A(h) for h in harmonic.T] or [np.zeros((len(x), 0))])
+    # Where the split's parts are M's own inverse, Jacobi only spreads the spectrum: PA = I + M⁻¹ZᵀWZ
+    # lies in [1, 3.1] on spheres with an equator line, and the Jacobi part adds D⁻¹M's [0, ~4].
+    jacobi = 0.0 if split_inverse_is_exact(problems, count) else 1.0 / diagonal
 
     def gradient_part(r: np.ndarray) -> np.ndarray:
         alpha = remove_group_means(problems.solve_vertex(D0.T @ r, INNER_RTOL), problems.vertex_groups,
@@ -71,12 +75,21 @@ def edge_cg(mesh: TriMesh, constraints: FieldConstraints, dense: bool = False) -
         def precondition(r: np.ndarray) -> np.ndarray:
             # The two parts are independent scalar solves; scipy's sparse products release the GIL.
             curl = threads.submit(curl_part, r)
-            out = r / diagonal + gradient_part(r)
+            out = jacobi * r + gradient_part(r)
             if harmonic.shape[1]:
                 out += harmonic @ np.linalg.solve(harmonic_matrix, harmonic.T @ r)
             return out + curl.result()
 
         return _flexible_cg(A, rhs, x, precondition)
+
+
+def split_inverse_is_exact(problems: split.ScalarProblems, harmonic_count: int) -> bool:
+    """Whether the preconditioner's split parts (and harmonic forms) invert M on every 1-form: no
+    degenerate triangle is left out of the triangle problem, D is ⋆1⁻¹ itself (no cot weight under
+    the clamp) and every harmonic form is resolved exactly. Otherwise some 1-forms are reached only
+    by the Jacobi part."""
+    return bool(problems.valid.all() and harmonic_count <= MAX_HARMONIC_FORMS
+                and np.all(problems.star1 * problems.inverse_star1 > 1.0 - 1e-9))
 
 
 def _flexible_cg(A, rhs: np.ndarray, x: np.ndarray, precondition) -> tuple[np.ndarray, int]:
