@@ -21,14 +21,14 @@ from .split import SOLVE_THREADS, remove_group_means
 #: iterations than it saves in inner ones (1e-1 takes 19 where 1e-2 takes 11, for as many multigrid
 #: cycles in all; 3e-2 saved cycles on a 123k-edge sphere but not on a 492k-edge one).
 INNER_RTOL = 1e-2
-#: Relative residual of the CG itself. Against the CG run to 1e-7, on spheres with every constraint
-#: kind the directions differ by 0.0003° / 0.001° (median) and 0.013° / 0.2° (max) at 123k / 492k
-#: edges, invisible in a coat, for 9 / 8 outer iterations where 1e-7 takes 11 / 10 (157 / 146
-#: multigrid-CG iterations inside the preconditioner, against 191 / 182). 1e-5 takes 7 but moves a
-#: torus's directions by 0.55° against the direct solve.
+#: Relative residual of the CG itself. Against the CG run to 1e-10, on spheres with every constraint
+#: kind (a source, a sink, a vortex, the equator line) the directions differ by 0.002° / 0.003°
+#: (median) and 0.04° / 0.23° (max) at 123k / 492k edges, invisible in a coat, for 6 outer iterations
+#: at both sizes. 1e-5 takes 5 but moves the 492k-edge sphere's directions by up to 0.8°.
 EDGE_CG_RTOL = 1e-6
 #: ... and of the split that starts it: only a start, so looser than the CG's own (from 1e-6 or
-#: 1e-4 the CG takes the same iterations at both sizes above; 1e-4 costs fewer start iterations).
+#: 1e-4 the CG takes the same iterations at 123k and 492k edges; 1e-3, in single precision, took one
+#: more at 123k, and single V-cycle sweeps in the inner solves one more there too).
 EDGE_CG_START_RTOL = 1e-4
 #: The preconditioner solves the harmonic forms exactly up to this many of them (finding each costs
 #: two scalar solves); beyond it they are left to the iteration.
@@ -45,11 +45,16 @@ def edge_cg(mesh: TriMesh, constraints: FieldConstraints, dense: bool = False) -
     when D = ⋆1⁻¹; so ``M⁻¹ = d0 L⁻¹ ⋆0 L⁻¹ d0ᵀ + D d1ᵀ K⁻¹ ⋆2⁻¹ K⁻¹ d1 D``. Each L⁻¹ and K⁻¹ is a
     loose multigrid CG (``INNER_RTOL``) — or, with ``dense``, a dense solve (the small-mesh backend;
     d0 and d1 are then applied with numpy) — so the preconditioner may vary a little from one
-    application to the next and the outer CG is the flexible (Polak–Ribière) one. Its iteration count does not grow with the resolution (9–11 from 30k to
-    491k edges, against 356–1193 for Jacobi CG).
+    application to the next and the outer CG is the flexible (Polak–Ribière) one. Its iteration
+    count does not grow with the resolution (6 from 30k to 2M edges on a sphere with every
+    constraint kind, against 356–1193 for Jacobi CG from 30k to 491k).
     """
-    A, diagonal, rhs = equation1.operator(mesh, constraints, dense)
-    problems = split.scalar_problems(mesh, with_triangles=True, dense=dense)
+    with ThreadPoolExecutor(1) as background:
+        # Equation 1's operator (a second or so at a million faces) is built while the scalar
+        # problems are: the vertex problem's set-up ends well before the triangle problem's.
+        operator = background.submit(equation1.operator, mesh, constraints, dense)
+        problems = split.scalar_problems(mesh, with_triangles=True, dense=dense)
+        A, diagonal, rhs = operator.result()
     x = split.split_one_form(mesh, constraints, problems, EDGE_CG_START_RTOL)
     D, D0, D1 = problems.inverse_star1, problems.d0, problems.d1
     count = harmonic_form_count(mesh)

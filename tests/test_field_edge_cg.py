@@ -1,0 +1,64 @@
+"""The edge CG with every constraint kind: how much work it takes and how close it lands (issue 16).
+
+Work is counted in outer iterations and scalar (multigrid) solves, never in seconds.
+"""
+
+import numpy as np
+import pytest
+
+from meshes import equator_edges, grid_plane, icosphere
+from test_field_solve import angles, constraints_for, poles, random_points
+from usd_hairfield.field import edge_cg, equation1, interpolate_field, multigrid, split
+
+
+def every_kind(mesh):
+    """A source and a sink at the poles, a vortex on the equator at +x and the equator's edges
+    eastwards at W = 10: every constraint kind on one sphere."""
+    on, eastwards = equator_edges(mesh.points, mesh.edges, up=2)
+    triangle = np.zeros(len(mesh.triangles))
+    triangle[np.argmax(mesh.points[mesh.triangles].mean(axis=1)[:, 0])] = 1.0
+    return constraints_for(mesh, vertex=poles(mesh), triangle=triangle, edge_weight=10.0 * on,
+                           edge_value=on * np.where(eastwards, 1.0, -1.0))
+
+
+def directions(mesh, one_form):
+    triangle, barycentric, _ = random_points(mesh)
+    return interpolate_field(mesh, one_form, ()).directions(mesh, triangle, barycentric)
+
+
+def test_every_kind_takes_few_outer_iterations_and_scalar_solves(monkeypatch):
+    # With the Jacobi term in the preconditioner this took 9 outer iterations (38 scalar solves):
+    # where the split inverts M exactly the preconditioned spectrum is [1, 3.1] and it takes 6.
+    mesh = icosphere(6)
+    constraints = every_kind(mesh)
+    solves = []
+    solve = multigrid.GroundedSolver.__call__
+    monkeypatch.setattr(multigrid.GroundedSolver, "__call__",
+                        lambda self, rhs, rtol: solves.append(rtol) or solve(self, rhs, rtol))
+    one_form, iterations = edge_cg.edge_cg(mesh, constraints)
+    assert iterations <= 7
+    assert len(solves) == 2 + 4 * iterations <= 30        # the start's two, then two L and two K each
+    # ... and it lands where the CG run far tighter does.
+    monkeypatch.setattr(edge_cg, "EDGE_CG_RTOL", 1e-10)
+    reference, _ = edge_cg.edge_cg(mesh, constraints)
+    difference = angles(directions(mesh, one_form), directions(mesh, reference))
+    assert np.median(difference) < 0.01 and difference.max() < 0.5
+
+
+def test_every_kind_matches_the_direct_solve():
+    mesh = icosphere(5)
+    constraints = every_kind(mesh)
+    one_form, _ = edge_cg.edge_cg(mesh, constraints)
+    reference = equation1.solve_direct(mesh, constraints)
+    difference = angles(directions(mesh, one_form), directions(mesh, reference))
+    assert np.median(difference) < 0.01 and difference.max() < 0.1
+
+
+@pytest.mark.parametrize("mesh, exact", [(icosphere(3), True), (grid_plane(8, 8), False)],
+                         ids=["sphere", "zero-cot-diagonals"])
+def test_the_jacobi_term_stays_where_the_split_misses_some_forms(mesh, exact):
+    # The fan-triangulated grid's diagonals have zero cot weight, which D clamps: D is not ⋆1⁻¹.
+    problems = split.scalar_problems(mesh, with_triangles=True, dense=False)
+    assert edge_cg.split_inverse_is_exact(problems, 0) == exact
+    # Harmonic forms beyond those the preconditioner resolves are reached by Jacobi only.
+    assert not edge_cg.split_inverse_is_exact(problems, edge_cg.MAX_HARMONIC_FORMS + 1)
