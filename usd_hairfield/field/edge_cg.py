@@ -24,7 +24,7 @@ INNER_RTOL = 1e-2
 #: Relative residual of the CG itself. Against the CG run to 1e-10, on spheres with every constraint
 #: kind (a source, a sink, a vortex, the equator line) the directions differ by 0.002° / 0.003°
 #: (median) and 0.04° / 0.23° (max) at 123k / 492k edges, invisible in a coat, for 6 outer iterations
-#: at both sizes. 1e-5 takes 5 but moves the 492k-edge sphere's directions by up to 0.8°.
+#: at both sizes. 1e-5 takes 5 but moves directions by up to 0.8° at 492k edges, 5° at 2M.
 EDGE_CG_RTOL = 1e-6
 #: ... and of the split that starts it: only a start, so looser than the CG's own (from 1e-6 or
 #: 1e-4 the CG takes the same iterations at 123k and 492k edges; 1e-3, in single precision, took one
@@ -40,14 +40,15 @@ def edge_cg(mesh: TriMesh, constraints: FieldConstraints, dense: bool = False) -
 
     The preconditioner is M's own inverse in the split's terms, plus Jacobi for what the split
     misses (degenerate triangles, clamped cot weights, harmonic forms beyond ``MAX_HARMONIC_FORMS``;
-    :func:`split_inverse_is_exact`). On a sphere or disc every 1-form is ``d0 α + D d1ᵀ β`` and the two parts
-    are M-orthogonal (``d1 d0 = 0``), with ``d0ᵀ M d0 = L ⋆0⁻¹ L`` and ``(D d1ᵀ)ᵀ M (D d1ᵀ) = K ⋆2 K``
-    when D = ⋆1⁻¹; so ``M⁻¹ = d0 L⁻¹ ⋆0 L⁻¹ d0ᵀ + D d1ᵀ K⁻¹ ⋆2⁻¹ K⁻¹ d1 D``. Each L⁻¹ and K⁻¹ is a
-    loose multigrid CG (``INNER_RTOL``) — or, with ``dense``, a dense solve (the small-mesh backend;
-    d0 and d1 are then applied with numpy) — so the preconditioner may vary a little from one
-    application to the next and the outer CG is the flexible (Polak–Ribière) one. Its iteration
-    count does not grow with the resolution (6 from 30k to 2M edges on a sphere with every
-    constraint kind, against 356–1193 for Jacobi CG from 30k to 491k).
+    :func:`split_inverse_is_exact`). On a sphere or disc every 1-form is ``d0 α + D d1ᵀ β`` and the
+    two parts are M-orthogonal (``d1 d0 = 0``), with ``d0ᵀ M d0 = L ⋆0⁻¹ L`` and
+    ``(D d1ᵀ)ᵀ M (D d1ᵀ) = K ⋆2 K`` when D = ⋆1⁻¹; so
+    ``M⁻¹ = d0 L⁻¹ ⋆0 L⁻¹ d0ᵀ + D d1ᵀ K⁻¹ ⋆2⁻¹ K⁻¹ d1 D``. Each L⁻¹ and K⁻¹ is a loose multigrid CG
+    (``INNER_RTOL``) — or, with ``dense``, a dense solve (the small-mesh backend; d0 and d1 are then
+    applied with numpy) — so the preconditioner may vary a little from one application to the next
+    and the outer CG is the flexible (Polak–Ribière) one. Its iteration count does not grow with the
+    resolution (6–8 from 30k to 2M edges on a sphere with every constraint kind, against 356–1193
+    for Jacobi CG from 30k to 491k).
     """
     with ThreadPoolExecutor(1) as background:
         # Equation 1's operator (a second or so at a million faces) is built while the scalar
