@@ -16,13 +16,14 @@ cells cannot have crossed the skin from its start, which was outside, so it need
 
 from __future__ import annotations
 
+import threading
 import weakref
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..mesh.closest import closest_on_triangles
-from ..mesh.geometry import normalize_rows, row_norms, triangle_normals
+from ..mesh.geometry import median_edge_length, normalize_rows, row_norms, triangle_normals
 from ..mesh.topology import TriMesh
 from ..ragged import ragged_arange
 
@@ -56,9 +57,10 @@ class FaceGrid:
     cell: float
     first: np.ndarray
     triangle: np.ndarray
+    finer: "FaceGrid | None" = None
 
     @classmethod
-    def of(cls, mesh: TriMesh, reach: float) -> "FaceGrid":
+    def of(cls, mesh: TriMesh, reach: float, finer: "FaceGrid | None" = None) -> "FaceGrid":
         """The grid for finding every face within ``reach`` (scene units) of a point: cells that
         wide (at least a hundredth of the mesh's size), each listing the triangles whose bounding
         box overlaps it or one of its 26 neighbours, so a point's one cell lists all it needs."""
@@ -80,18 +82,28 @@ class FaceGrid:
         key = (ijk[:, 0] * shape[1] + ijk[:, 1]) * shape[2] + ijk[:, 2]
         order = np.argsort(key, kind="stable")
         first = np.searchsorted(key[order], np.arange(shape.prod() + 1))
-        return cls(corners, triangle_normals(mesh), centre, radius, low, shape, cell, first, tri[order])
+        return cls(corners, triangle_normals(mesh), centre, radius, low, shape, cell, first, tri[order], finer)
 
     def nearest(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The nearest face point of points ``q`` (k, 3) among the faces in their 27 cells.
 
         Returns ``found`` (k,) bool (a face within reach), ``closest`` (k, 3) the point on it and
         ``normal`` (k, 3) the face's normal (see the module docstring for faces equally near).
+
+        With a :attr:`finer` grid, its cells answer first: a point whose nearest face there lies
+        within its cell width has every face as near in its lists, so the answer is this grid's
+        (the same bytes), from a tenth of the pairs; only the others are looked up here.
         """
         found = np.zeros(len(q), dtype=bool)
         closest, normal = np.zeros((len(q), 3)), np.zeros((len(q), 3))
-        for start in range(0, len(q), POINTS_PER_BLOCK):
-            at = slice(start, start + POINTS_PER_BLOCK)
+        rest = np.arange(len(q))
+        if self.finer is not None and len(q):
+            found, closest, normal = self.finer.nearest(q)
+            far = row_norms(q - closest) * (1 + 1e-6) + 1e-12 > self.finer.cell
+            rest = np.flatnonzero(~found | far)
+            found[rest] = False
+        for start in range(0, len(rest), POINTS_PER_BLOCK):
+            at = rest[start:start + POINTS_PER_BLOCK]
             found[at], closest[at], normal[at] = self._nearest(q[at])
         return found, closest, normal
 
@@ -112,8 +124,7 @@ class FaceGrid:
         gap = q[row] - point
         distance = row_norms(gap)
         squarely = np.abs(np.einsum("ij,ij->i", gap, self.normal[tri])) / np.maximum(distance, 1e-300)
-        near = np.full(len(q), np.inf)
-        np.minimum.at(near, row, distance)
+        near = _row_least(row, distance, len(q))
         tie = distance <= near[row] * (1 + 1e-6) + 1e-12
         best = _first_least(row, -np.where(tie, squarely, -1.0), len(q))
         found = np.zeros(len(q), dtype=bool)
@@ -133,10 +144,19 @@ class FaceGrid:
         return row, self.triangle[start[row] + k]
 
 
+def _row_least(row: np.ndarray, value: np.ndarray, rows: int) -> np.ndarray:
+    """(rows,) the least ``value`` of every row of ``row`` (ascending), inf for rows absent: one
+    ``reduceat`` over the rows' runs (``minimum.at`` costs several times more)."""
+    least = np.full(rows, np.inf)
+    if len(row):
+        start = np.flatnonzero(np.r_[True, row[1:] != row[:-1]])
+        least[row[start]] = np.minimum.reduceat(value, start)
+    return least
+
+
 def _first_least(row: np.ndarray, value: np.ndarray, rows: int) -> np.ndarray:
     """Index of the first least ``value`` of every row present in ``row`` (ascending)."""
-    least = np.full(rows, np.inf)
-    np.minimum.at(least, row, value)
+    least = _row_least(row, value, rows)
     at = np.flatnonzero(value <= least[row])
     return at[np.r_[True, row[at][1:] != row[at][:-1]]] if len(at) else at
 
@@ -202,13 +222,21 @@ def _low(grid: FaceGrid, q: np.ndarray, clearance: np.ndarray) -> tuple[np.ndarr
 
 
 _GRIDS: "weakref.WeakKeyDictionary[TriMesh, dict]" = weakref.WeakKeyDictionary()
+_GRIDS_LOCK = threading.Lock()
+#: A grid whose cells are wider than this many median edges answers through a finer one first.
+FINER_EDGES = 1.5
 
 
 def face_grid(mesh: TriMesh, reach: float) -> FaceGrid:
     """The mesh's :class:`FaceGrid` for ``reach``, built once per mesh and reach (every chunk of a
     coat asks for the same one; the answers do not depend on the cells' width beyond it)."""
-    grids = _GRIDS.setdefault(mesh, {})
-    key = float(reach)
-    if key not in grids:
-        grids[key] = FaceGrid.of(mesh, key)
-    return grids[key]
+    with _GRIDS_LOCK:          # a coat's chunks grow in threads: one build, the others wait for it
+        grids = _GRIDS.setdefault(mesh, {})
+        key = float(reach)
+        if key not in grids:
+            # Hair lies close over the skin: most points' nearest face is within a typical edge,
+            # which cells that wide answer (FaceGrid.nearest); the others ask the reach's cells.
+            edge = median_edge_length(mesh)
+            finer = FaceGrid.of(mesh, edge) if FINER_EDGES * edge < key else None
+            grids[key] = FaceGrid.of(mesh, key, finer)
+        return grids[key]
