@@ -8,6 +8,8 @@ or in pieces gives the same bytes.
 
 from __future__ import annotations
 
+import threading
+import weakref
 from dataclasses import dataclass, replace
 from typing import Protocol
 
@@ -26,8 +28,8 @@ from .proxy import proxy_subset
 from .request import CoatRequest, check_request
 from .roots import blue_noise_roots, white_noise_roots
 from .sampling import allocate
-from .reach import face_lean, reach_table
-from .clearance import face_grid
+from .reach import ReachTable, face_lean, reach_table
+from .clearance import FaceGrid, face_grid
 from .shapes import LAID_SEGMENTS, PIECE_JITTER, SIZE_CUT, TypeTable, grow_shapes
 from .skin import skin_walk
 from .streamlines import Skin, checked_length, walk_moves
@@ -298,8 +300,42 @@ def grows_over_skin(mesh: TriMesh, plan: CoatPlan, table: TypeTable, lift: float
 def skin_of(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, tri: np.ndarray, bary: np.ndarray,
             root: np.ndarray, direction: np.ndarray, normal: np.ndarray, table: TypeTable,
             lift: float) -> Skin:
-    """The :class:`Skin` a chunk's hairs are drawn against; its reach table is the coat's (the
-    longest hair its types can draw, their lowest line: of the types it has) whatever the chunk."""
+    """The :class:`Skin` a chunk's hairs are drawn against: its roots, and the coat's tables
+    (:func:`coat_skin`, built once per plan whatever the chunk)."""
+    skin = coat_skin(mesh, field, plan, table, lift)
+    return Skin(mesh, field, tri, bary, root, direction, normal, skin.reach, skin.down,
+                float(plan.request.gravity), skin.moves, skin.lean, skin.faces, skin.checked_length)
+
+
+@dataclass(frozen=True, eq=False)
+class CoatSkin:
+    """What every chunk of a coat grown over the skin shares (see :class:`.streamlines.Skin`)."""
+
+    reach: ReachTable
+    down: np.ndarray
+    moves: int
+    lean: np.ndarray
+    faces: FaceGrid | None
+    checked_length: float
+
+
+_COAT_SKINS: "weakref.WeakKeyDictionary[CoatPlan, CoatSkin]" = weakref.WeakKeyDictionary()
+_COAT_SKINS_LOCK = threading.Lock()
+
+
+def coat_skin(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, table: TypeTable, lift: float) -> CoatSkin:
+    """The plan's :class:`CoatSkin`, built once per plan: chunks growing in threads wait for the
+    first one's build instead of each making its own. Its reach table is the coat's (the longest
+    hair its types can draw, their lowest line: of the types it has)."""
+    with _COAT_SKINS_LOCK:
+        skin = _COAT_SKINS.get(plan)
+        if skin is None:
+            skin = _COAT_SKINS[plan] = _build_coat_skin(mesh, field, plan, table, lift)
+        return skin
+
+
+def _build_coat_skin(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, table: TypeTable,
+                     lift: float) -> CoatSkin:
     present = np.bincount(plan.type_id, minlength=len(plan.types)) > 0
     reach, rise = coat_reach(table, present, lift)
     down = normalize_rows(np.asarray(plan.request.down, dtype=np.float64)[None])[0]
@@ -309,9 +345,8 @@ def skin_of(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, tri: np.ndarray,
     longest = reach * (1.0 + PIECE_JITTER) / (1.0 - PIECE_JITTER) / LAID_SEGMENTS
     checked = checked_length(mesh)
     faces = face_grid(mesh, longest + radius) if reach > checked else None
-    return Skin(mesh, field, tri, bary, root, direction, normal, reach_table(mesh, reach, rise), down,
-                float(plan.request.gravity), walk_moves(mesh, reach / LAID_SEGMENTS),
-                face_lean(mesh, field, skin_walk(mesh).face_normal), faces, checked)
+    return CoatSkin(reach_table(mesh, reach, rise), down, walk_moves(mesh, reach / LAID_SEGMENTS),
+                    face_lean(mesh, field, skin_walk(mesh).face_normal), faces, checked)
 
 
 def grow_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -> Coat:

@@ -21,6 +21,7 @@ to clear its face — a few degrees, in its own plane.
 
 from __future__ import annotations
 
+import threading
 import weakref
 from dataclasses import dataclass
 
@@ -201,14 +202,16 @@ def face_lean(mesh: TriMesh, field, face_normal: np.ndarray) -> np.ndarray:
 
 
 _TABLES: "weakref.WeakKeyDictionary[TriMesh, dict]" = weakref.WeakKeyDictionary()
+_TABLES_LOCK = threading.Lock()
 
 
 def reach_table(mesh: TriMesh, reach: float, rise: float) -> ReachTable:
     """The mesh's :class:`ReachTable` for ``reach`` and ``rise``, built once per mesh and coat
     (every chunk of a coat asks for the same one)."""
-    tables = _TABLES.setdefault(mesh, {})
-    key = (float(reach), float(rise))
-    table = tables.get(key)
-    if table is None:
-        table = tables[key] = ReachTable.of(mesh, reach, rise)
-    return table
+    with _TABLES_LOCK:         # chunks growing in threads wait for one build
+        tables = _TABLES.setdefault(mesh, {})
+        key = (float(reach), float(rise))
+        table = tables.get(key)
+        if table is None:
+            table = tables[key] = ReachTable.of(mesh, reach, rise)
+        return table

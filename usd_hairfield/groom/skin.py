@@ -9,6 +9,7 @@ whole mesh. The faces are the skin (SPEC §9): heights are measured over the fac
 
 from __future__ import annotations
 
+import threading
 import weakref
 from dataclasses import dataclass
 
@@ -108,11 +109,13 @@ def _neighbours(mesh: TriMesh) -> np.ndarray:
 
 
 _WALKS: "weakref.WeakKeyDictionary[TriMesh, SkinWalk]" = weakref.WeakKeyDictionary()
+_WALKS_LOCK = threading.Lock()
 
 
 def skin_walk(mesh: TriMesh) -> SkinWalk:
     """The mesh's :class:`SkinWalk`, built once per mesh."""
-    walk = _WALKS.get(mesh)
-    if walk is None:
-        walk = _WALKS[mesh] = SkinWalk.of(mesh)
-    return walk
+    with _WALKS_LOCK:          # chunks growing in threads wait for one build
+        walk = _WALKS.get(mesh)
+        if walk is None:
+            walk = _WALKS[mesh] = SkinWalk.of(mesh)
+        return walk
