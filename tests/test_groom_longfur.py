@@ -174,3 +174,36 @@ def _lengths(points, roots):
     segment = np.r_[np.linalg.norm(np.diff(points, axis=0), axis=1), 0.0]
     segment[roots[1:] - 1] = 0.0                               # no segment between two hairs
     return np.add.reduceat(segment, roots)
+
+
+def _valley(rise_degrees):
+    """An open 8 × 8 sheet of unit quads, flat for x < 0 and rising at ``rise_degrees`` past the
+    fold at x = 0 (a valley along y)."""
+    from usd_hairfield.mesh.topology import build_trimesh
+
+    xs, ys = np.meshgrid(np.arange(-4.0, 5.0), np.arange(0.0, 9.0), indexing="xy")
+    points = np.stack([xs.ravel(), ys.ravel(), np.tan(np.radians(rise_degrees)) * np.maximum(xs.ravel(), 0.0)], 1)
+    i, j = np.meshgrid(np.arange(8), np.arange(8), indexing="xy")
+    v0 = (j * 9 + i).ravel()
+    quads = np.stack([v0, v0 + 1, v0 + 10, v0 + 9], axis=1)
+    return build_trimesh(points, np.full(len(quads), 4), quads.ravel())
+
+
+def test_short_hair_leaving_its_triangle_across_a_valley_clears_the_face_beyond():
+    # Hair 1.5 edges long (a short coat: drawn straight in its root's frame) crossing a fold that
+    # rises at 50°, steeper than the 20° lift plus the smooth normal's lean there: drawn as before,
+    # 155 of the 360 points past the fold of the hairs below lay under the rising face.
+    rise = np.radians(50.0)
+    coat = _coat(_valley(50.0), lambda p: np.broadcast_to([1.0, 0.0, 0.0], p.shape), 1.5, count=3000)
+    hairs = _hairs(coat)
+    # roots on the triangles with an edge on the fold (each unit quad's lower right half beside it)
+    fx, fy = np.array([h[0, 0] + 1.0 for h in hairs]), np.array([h[0, 1] % 1.0 for h in hairs])
+    y = np.array([h[0, 1] for h in hairs])
+    beside = [h for h, ok in zip(hairs, (0 < fx) & (fx < 1) & (fx >= fy) & (1 < y) & (y < 7)) if ok]
+    assert len(beside) > 60
+    past = np.concatenate([h[1:][h[1:, 0] > 0.0] for h in beside])
+    assert len(past) > 150
+    assert np.all(past[:, 2] >= np.tan(rise) * past[:, 0] - 1e-6)
+    # turned up, not bent: every hair keeps its drawn length
+    lengths = [np.linalg.norm(np.diff(h, axis=0), axis=1).sum() for h in beside]
+    np.testing.assert_allclose(lengths, 1.5, rtol=1e-5)

@@ -32,9 +32,9 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "paper"
 
 PINNED_HAIR_LAYERS = {
     "kappa0_plane": "d66a8880929ba0bb529f9c3b74e9ab623153b4fb70bb744872b6dd26f517294f",
-    "kappa1_icosphere": "ff53b3b5ca9449bf184d89ead8770a6ae5e2e4ee3f4c767a9aaa76bee439d0db",
+    "kappa1_icosphere": "3362ef03932fb063dfde21c38f62e6030cee248ff15bee52fdf8b565ee5f713b",
     "kappa2_sphere": "a6106e30adee15c96dab37f434e6ecb64295cd909ca3303ea0fb71fcec3fef60",
-    "kappa3_mouse": "b367b6e449eac3d0792fedf07eed7be6861c977a2d09d5b740fedf9c9ebf28cd",
+    "kappa3_mouse": "22035eb6eb9de2177a6a4d04061693e61f07bd8fdfabc2712b006c95e6228d60",
     "regions_maps_guides": "0c40102fa9e5d29e2b2844181a5cab7d159cab178a295691aaf2937fa69aa16a",
 }
 PINNED_DIRECTION_MAP = "2fd2fe7c25af1dc8bc849abe107aa734ae0635b38a4d69089833ed42ff7a2fa4"

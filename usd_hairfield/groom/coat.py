@@ -270,7 +270,7 @@ def grow_hairs(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, index:
     lift = np.radians(request.lift_angle)
     # The control experiment keeps its straight hairs: the wind does not follow the skin.
     skin = (skin_of(mesh, field, plan, tri, bary, root, direction, normal, table, lift)
-            if request.method != "wind" and grows_over_skin(mesh, plan, table, lift) else None)
+            if request.method != "wind" else None)
     points, counts, widths = grow_shapes(root, direction, normal, type_id, index, plan.salt, table,
                                          lift, skin)
     return Coat(points=points, curve_vertex_counts=counts, widths=widths, type_id=type_id,
@@ -286,9 +286,10 @@ def grows_over_skin(mesh: TriMesh, plan: CoatPlan, table: TypeTable, lift: float
 
     A coat under gravity is, and so is one whose longest hair reaches farther than the clearance
     pass checks (five typical edges of the mesh, :func:`.streamlines.checked_length`). Shorter coats
-    keep the straight shapes drawn in their root's frame, byte for byte: on the mouse at
-    ``lengthScale`` 1 the walk moved 8 % of the hairs (median displacement 0) for a fifth more of
-    the whole process's time (``benchmarks/RESULTS.md``).
+    keep the straight shapes drawn in their root's frame, only turned up where the root's face
+    rises across them (:func:`.reach.root_tilt`): on the mouse at ``lengthScale`` 1 the walk moved
+    8 % of the hairs (median displacement 0) for a fifth more of the whole process's time, and the
+    clearance pass on every hair costs 20× (``benchmarks/RESULTS.md``).
     """
     if plan.request.gravity > 0:
         return True
@@ -301,7 +302,8 @@ def skin_of(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, tri: np.ndarray,
             root: np.ndarray, direction: np.ndarray, normal: np.ndarray, table: TypeTable,
             lift: float) -> Skin:
     """The :class:`Skin` a chunk's hairs are drawn against: its roots, and the coat's tables
-    (:func:`coat_skin`, built once per plan whatever the chunk)."""
+    (:func:`coat_skin`, built once per plan whatever the chunk); a short coat's has no reach table
+    (:func:`grows_over_skin`): its hairs are drawn straight, turned up to clear their root's face."""
     skin = coat_skin(mesh, field, plan, table, lift)
     return Skin(mesh, field, tri, bary, root, direction, normal, skin.reach, skin.down,
                 float(plan.request.gravity), skin.moves, skin.lean, skin.faces, skin.checked_length)
@@ -309,12 +311,13 @@ def skin_of(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, tri: np.ndarray,
 
 @dataclass(frozen=True, eq=False)
 class CoatSkin:
-    """What every chunk of a coat grown over the skin shares (see :class:`.streamlines.Skin`)."""
+    """What every chunk of a coat shares (see :class:`.streamlines.Skin`); ``reach`` None for a
+    short coat."""
 
-    reach: ReachTable
+    reach: ReachTable | None
     down: np.ndarray
     moves: int
-    lean: np.ndarray
+    lean: tuple[np.ndarray, np.ndarray]
     faces: FaceGrid | None
     checked_length: float
 
@@ -336,9 +339,13 @@ def coat_skin(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, table: TypeTab
 
 def _build_coat_skin(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, table: TypeTable,
                      lift: float) -> CoatSkin:
+    down = normalize_rows(np.asarray(plan.request.down, dtype=np.float64)[None])[0]
+    walk = skin_walk(mesh)
+    lean = face_lean(mesh, field, walk.face_normal, walk.neighbour, walk.concave)
+    if not grows_over_skin(mesh, plan, table, lift):
+        return CoatSkin(None, down, 0, lean, None, np.inf)
     present = np.bincount(plan.type_id, minlength=len(plan.types)) > 0
     reach, rise = coat_reach(table, present, lift)
-    down = normalize_rows(np.asarray(plan.request.down, dtype=np.float64)[None])[0]
     # The last pass's cells hold a streamline's longest segment (its pieces' jitter at the extremes)
     # and the thickest hair's radius; a coat with no hair as long as the pass checks needs none.
     radius = 0.5 * float(np.max((table.diameter_mean + SIZE_CUT * table.diameter_std_dev)[present], initial=0.0))
@@ -346,7 +353,7 @@ def _build_coat_skin(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, table: 
     checked = checked_length(mesh)
     faces = face_grid(mesh, longest + radius) if reach > checked else None
     return CoatSkin(reach_table(mesh, reach, rise), down, walk_moves(mesh, reach / LAID_SEGMENTS),
-                    face_lean(mesh, field, skin_walk(mesh).face_normal), faces, checked)
+                    lean, faces, checked)
 
 
 def grow_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -> Coat:

@@ -186,19 +186,38 @@ def root_tilt(face_normal: np.ndarray, direction: np.ndarray, normal: np.ndarray
     return np.maximum(rise + np.clip(rise, 0.0, FACE_CLEARANCE) - lowest, 0.0)
 
 
-def face_lean(mesh: TriMesh, field, face_normal: np.ndarray) -> np.ndarray:
-    """(m,) radians: a bound on :func:`root_tilt`'s rise plus clearance for any root of each triangle.
+def may_tilt(face_normal: np.ndarray, direction: np.ndarray, normal: np.ndarray,
+             lowest: np.ndarray) -> np.ndarray:
+    """(h,) bool: the hairs :func:`root_tilt` may turn up (every one it does), from two dot
+    products and no arctangent: the face rises across a hair's plane by more than the least rise
+    that turns it (half its lowest elevation, or that less the clearance)."""
+    ahead = np.einsum("ij,ij->i", direction, face_normal)
+    up = np.einsum("ij,ij->i", normal, face_normal)
+    least = np.where(lowest <= 2.0 * FACE_CLEARANCE, 0.5 * lowest, lowest - FACE_CLEARANCE)
+    return (up <= 0.0) | (-ahead > up * np.tan(least) - 1e-9)
+
+
+def face_lean(mesh: TriMesh, field, face_normal: np.ndarray, neighbour: np.ndarray,
+              concave: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(m,), (m, 3) radians: bounds on :func:`root_tilt`'s rise plus clearance for any root of each
+    triangle against its own face, and against the face across each of its ``concave`` (m, 3)
+    edges (``neighbour`` (m, 3); −inf across the others: past a ridge the skin falls below the
+    root's face, which every hair clears).
 
     A root's smooth normal is a positive blend of its corners' (``field.normals`` at the corners),
-    so it leans from the face's normal ``face_normal`` (m, 3) no more than the farthest corner's,
+    so it leans from a face's normal ``face_normal`` (m, 3) no more than the farthest corner's,
     and the face rises across a hair's plane by at most that lean.
     """
     m = len(mesh.triangles)
     corner = np.asarray(field.normals(mesh, np.repeat(np.arange(m), 3), np.tile(np.eye(3), (m, 1))),
                         dtype=np.float64).reshape(m, 3, 3)
-    cosine = np.einsum("mki,mi->mk", corner, face_normal).min(axis=1, initial=1.0)
-    lean = np.arccos(np.clip(cosine, -1.0, 1.0))
-    return lean + np.minimum(lean, FACE_CLEARANCE)
+    own = np.einsum("mki,mi->mk", corner, face_normal).min(axis=1, initial=1.0)
+    across = np.einsum("mki,mfi->mf", corner[:, :1], face_normal[np.maximum(neighbour, 0)])
+    for k in (1, 2):
+        across = np.minimum(across, np.einsum("mi,mfi->mf", corner[:, k], face_normal[np.maximum(neighbour, 0)]))
+    lean = np.arccos(np.clip(np.concatenate([own[:, None], across], axis=1), -1.0, 1.0))
+    lean += np.minimum(lean, FACE_CLEARANCE)
+    return lean[:, 0], np.where(concave, lean[:, 1:], -np.inf)
 
 
 _TABLES: "weakref.WeakKeyDictionary[TriMesh, dict]" = weakref.WeakKeyDictionary()

@@ -34,6 +34,7 @@ class SkinWalk:
         ``(q − origin)·dual1`` and ``(q − origin)·dual2`` (0 on degenerate triangles).
     face_normal : (m, 3) unit normals of the faces (their front side).
     neighbour : (m, 3) the triangle across the edge opposite each corner, -1 on a border.
+    concave : (m, 3) bool, that triangle rises over this one's plane (the edge is a valley).
     """
 
     origin: np.ndarray
@@ -41,6 +42,7 @@ class SkinWalk:
     dual2: np.ndarray
     face_normal: np.ndarray
     neighbour: np.ndarray
+    concave: np.ndarray
 
     @classmethod
     def of(cls, mesh: TriMesh) -> "SkinWalk":
@@ -51,7 +53,10 @@ class SkinWalk:
         inv = np.divide(1.0, det, out=np.zeros_like(det), where=det > 1e-300 * (g11 * g22 + 1e-300))
         dual1 = (g22[:, None] * e1 - g12[:, None] * e2) * inv[:, None]
         dual2 = (g11[:, None] * e2 - g12[:, None] * e1) * inv[:, None]
-        return cls(p[:, 0].copy(), dual1, dual2, triangle_normals(mesh), _neighbours(mesh))
+        normal, neighbour = triangle_normals(mesh), _neighbours(mesh)
+        centre = p.mean(axis=1)
+        rise = np.einsum("mki,mi->mk", centre[np.maximum(neighbour, 0)] - centre[:, None], normal)
+        return cls(p[:, 0].copy(), dual1, dual2, normal, neighbour, (neighbour >= 0) & (rise > 0.0))
 
     def barycentric(self, q: np.ndarray, tri: np.ndarray) -> np.ndarray:
         """(k, 3) weights of points ``q`` (k, 3) projected onto the planes of triangles ``tri`` (k,)."""
@@ -63,6 +68,20 @@ class SkinWalk:
     def height(self, q: np.ndarray, tri: np.ndarray) -> np.ndarray:
         """(k,) signed heights of points ``q`` over the planes of faces ``tri``, scene units."""
         return np.einsum("ij,ij->i", q - self.origin[tri], self.face_normal[tri])
+
+    def exit_corner(self, tri: np.ndarray, bary: np.ndarray, direction: np.ndarray) -> np.ndarray:
+        """(k,) the corner opposite the edge a line leaves ``tri`` (k,) by, from the points of
+        weights ``bary`` (k, 3) along ``direction`` (k, 3) projected onto the triangles' planes
+        (the triangle ahead is ``neighbour[tri, corner]``); -1 on a degenerate triangle."""
+        g1 = np.einsum("ij,ij->i", direction, self.dual1[tri])
+        g2 = np.einsum("ij,ij->i", direction, self.dual2[tri])
+        rate = np.stack([-g1 - g2, g1, g2], axis=1)         # d(weight)/d(distance) of every corner
+        # The edge opposite the corner whose weight reaches 0 first is the one crossed.
+        distance = np.full(rate.shape, np.inf)
+        falling = rate < 0.0
+        distance[falling] = np.maximum(bary[falling], 0.0) / -rate[falling]
+        corner = np.argmin(distance, axis=1)
+        return np.where(np.isfinite(distance[np.arange(len(tri)), corner]), corner, -1)
 
     def walk(self, q: np.ndarray, tri: np.ndarray, moves: int) -> tuple[np.ndarray, np.ndarray]:
         """Feet of points ``q`` (k, 3), walking at most ``moves`` edges from triangles ``tri`` (k,).

@@ -29,7 +29,7 @@ import numpy as np
 from ..mesh.geometry import median_edge_length, normalize_rows, project_to_tangent, row_norms
 from ..mesh.topology import TriMesh
 from .clearance import FaceGrid, keep_outside, keep_runs_outside
-from .reach import ReachTable, root_tilt
+from .reach import ReachTable, may_tilt, root_tilt
 from .skin import clamp_weights, skin_walk
 
 #: A field that turns by more than this within the tangent plane over one step (cosine below) has
@@ -49,11 +49,13 @@ class Skin:
     mesh : the skin; field : its field (``normals`` and ``directions``).
     triangle, barycentric : (h,) and (h, 3) the roots; root : (h, 3) their positions;
     direction, normal : (h, 3) the field's unit direction and the smooth normal at the roots.
-    reach : which hairs a straight line draws well (:class:`.reach.ReachTable`).
+    reach : which hairs a straight line draws well (:class:`.reach.ReachTable`); None for a short
+        coat (:func:`.coat.grows_over_skin`): every hair is drawn straight, turned up to clear its
+        root's face (:meth:`tilt`).
     down : (3,) unit mesh-local −upAxis; gravity : 0…1 (every hair is a streamline under gravity).
     moves : edges a foot may cross per step (:func:`walk_moves`, the coat's).
-    lean : (m,) radians, the most any root's hair on each triangle may need to turn up
-        (:func:`.reach.face_lean`).
+    lean : (m,) and (m, 3) radians, the most any root's hair on each triangle may need to turn up
+        for its face and for the face across each valley edge (:func:`.reach.face_lean`).
     faces : the skin's faces by grid cell, for the last pass that keeps hair outside
         (:func:`.clearance.keep_outside`); None when no hair is longer than ``checked_length``.
     checked_length : scene units: hairs longer than this go through that pass (streamlines, and
@@ -67,11 +69,11 @@ class Skin:
     root: np.ndarray
     direction: np.ndarray
     normal: np.ndarray
-    reach: ReachTable
+    reach: ReachTable | None
     down: np.ndarray
     gravity: float
     moves: int
-    lean: np.ndarray
+    lean: tuple[np.ndarray, np.ndarray]
     faces: FaceGrid | None
     checked_length: float
 
@@ -80,6 +82,8 @@ class Skin:
         every hair under gravity."""
         if self.gravity > 0.0:
             return np.ones(len(self.triangle), dtype=bool)
+        if self.reach is None:
+            return np.zeros(len(self.triangle), dtype=bool)
         return self.reach.too_long(self.triangle, self.direction, length)
 
     def keep_runs_outside(self, points: np.ndarray, start: np.ndarray, counts: np.ndarray,
@@ -96,17 +100,41 @@ class Skin:
 
     def tilt(self, lowest: np.ndarray, rows) -> np.ndarray:
         """(k,) radians that hairs ``rows`` (an index or a slice) drawn in their root's frame, whose
-        lowest elevation is ``lowest`` (k,) radians, turn up to clear their root's face."""
+        lowest elevation is ``lowest`` (k,) radians, turn up to clear their root's face, and the
+        face ahead where they leave it across a valley (which rises into their way)."""
         tilt = np.zeros(len(lowest))
         tri = self.triangle[rows]
-        # Only a root whose face leans away from its corners' normals by about the hair's lowest
-        # angle can need it (:attr:`lean`): the others skip the look-up.
-        maybe = np.flatnonzero(self.lean[tri] + 1e-9 > lowest)
-        if len(maybe):
-            pick = np.arange(len(self.triangle))[rows][maybe]
-            face = skin_walk(self.mesh).face_normal[tri[maybe]]
-            tilt[maybe] = root_tilt(face, self.direction[pick], self.normal[pick], lowest[maybe])
+        hair = np.arange(len(self.triangle))[rows]
+        walk = skin_walk(self.mesh)
+        own, valley = self.lean
+        # Only a root whose face (or valley neighbour) leans away from its corners' normals by about
+        # the hair's lowest angle can need it (:attr:`lean`), and of those only the hairs whose
+        # plane the face rises across (:func:`.reach.may_tilt`): the others skip the arctangents.
+        at = np.flatnonzero(own[tri] + 1e-9 > lowest)
+        self._turn_up(tilt, at, tri[at], hair[at], lowest)
+        for corner in range(3):
+            at = np.flatnonzero(valley[tri, corner] + 1e-9 > lowest)
+            face = walk.neighbour[tri[at], corner]
+            rises = self._rises(face, hair[at], lowest[at])
+            at, face = at[rises], face[rises]
+            # The face across that valley is ahead only of the hairs that leave their root's
+            # triangle by that edge.
+            leaves = walk.exit_corner(tri[at], self.barycentric[hair[at]], self.direction[hair[at]]) == corner
+            self._turn_up(tilt, at[leaves], face[leaves], hair[at[leaves]], lowest)
         return tilt
+
+    def _rises(self, face: np.ndarray, hair: np.ndarray, lowest: np.ndarray) -> np.ndarray:
+        """(k,) bool: ``face`` (k,) may rise across the planes of roots ``hair`` (k,) enough to turn
+        them up (:func:`.reach.may_tilt`)."""
+        return may_tilt(skin_walk(self.mesh).face_normal[face], self.direction[hair], self.normal[hair], lowest)
+
+    def _turn_up(self, tilt: np.ndarray, at: np.ndarray, face: np.ndarray, hair: np.ndarray,
+                 lowest: np.ndarray) -> None:
+        """Raise ``tilt[at]`` to what clearing ``face`` asks of roots ``hair`` (one of each per row)."""
+        rises = np.flatnonzero(self._rises(face, hair, lowest[at]))
+        at, face, hair = at[rises], face[rises], hair[rises]
+        turn = root_tilt(skin_walk(self.mesh).face_normal[face], self.direction[hair], self.normal[hair], lowest[at])
+        tilt[at] = np.maximum(tilt[at], turn)
 
     def lay(self, rows: np.ndarray, seg_length: np.ndarray, elevation: np.ndarray,
             along: np.ndarray, clearance: np.ndarray, checked: np.ndarray) -> np.ndarray:
