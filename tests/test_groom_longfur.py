@@ -170,6 +170,18 @@ def test_long_haired_mouse_lies_outside_its_body(tmp_path, monkeypatch):
     np.testing.assert_allclose(_lengths(points, roots), _lengths(drawn, roots), rtol=0.03)
 
 
+def test_short_coated_mouse_has_few_points_inside_its_body(tmp_path):
+    # Drawn straight in their roots' frames, 48 of these 6,000 points (0.8 %) lay inside the
+    # faceted body, most of them the first point, under the root's own face. Turned up to clear it
+    # and the valley ahead, 9 do (0.15 %): the rest lie at folds farther off (ears, legs beside
+    # the belly), which only the long coat's last pass catches.
+    mesh, points, counts, _ = _mouse_hair(tmp_path, 1.0)
+    roots = np.cumsum(counts) - counts
+    free = np.setdiff1d(np.arange(len(points)), roots)
+    sample = np.random.default_rng(0).choice(free, 6000, replace=False)
+    assert (_winding(points[sample], mesh) > 0.5).sum() <= 18
+
+
 def _lengths(points, roots):
     segment = np.r_[np.linalg.norm(np.diff(points, axis=0), axis=1), 0.0]
     segment[roots[1:] - 1] = 0.0                               # no segment between two hairs

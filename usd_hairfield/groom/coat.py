@@ -286,8 +286,9 @@ def grows_over_skin(mesh: TriMesh, plan: CoatPlan, table: TypeTable, lift: float
 
     A coat under gravity is, and so is one whose longest hair reaches farther than the clearance
     pass checks (five typical edges of the mesh, :func:`.streamlines.checked_length`). Shorter coats
-    keep the straight shapes drawn in their root's frame, only turned up where the root's face
-    rises across them (:func:`.reach.root_tilt`): on the mouse at ``lengthScale`` 1 the walk moved
+    keep the straight shapes drawn in their root's frame, only turned up where the root's face, or
+    the face across a valley edge ahead, rises across them (:meth:`.streamlines.Skin.tilt`): on
+    the mouse at ``lengthScale`` 1 the walk moved
     8 % of the hairs (median displacement 0) for a fifth more of the whole process's time, and the
     clearance pass on every hair costs 20× (``benchmarks/RESULTS.md``).
     """
@@ -303,7 +304,7 @@ def skin_of(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, tri: np.ndarray,
             lift: float) -> Skin:
     """The :class:`Skin` a chunk's hairs are drawn against: its roots, and the coat's tables
     (:func:`coat_skin`, built once per plan whatever the chunk); a short coat's has no reach table
-    (:func:`grows_over_skin`): its hairs are drawn straight, turned up to clear their root's face."""
+    (:func:`grows_over_skin`): its hairs are drawn straight, turned up to clear the faces ahead."""
     skin = coat_skin(mesh, field, plan, table, lift)
     return Skin(mesh, field, tri, bary, root, direction, normal, skin.reach, skin.down,
                 float(plan.request.gravity), skin.moves, skin.lean, skin.faces, skin.checked_length)
