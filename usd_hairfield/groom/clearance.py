@@ -90,9 +90,10 @@ class FaceGrid:
         Returns ``found`` (k,) bool (a face within reach), ``closest`` (k, 3) the point on it and
         ``normal`` (k, 3) the face's normal (see the module docstring for faces equally near).
 
-        With a :attr:`finer` grid, its cells answer first: a point whose nearest face there lies
-        within its cell width has every face as near in its lists, so the answer is this grid's
-        (the same bytes), from a tenth of the pairs; only the others are looked up here.
+        With a :attr:`finer` grid (itself perhaps with a finer one), its cells answer first: a
+        point whose nearest face there lies within its cell width has every face as near in its
+        lists, so the answer is this grid's (the same bytes) from far fewer pairs; only the others
+        are looked up here.
         """
         found = np.zeros(len(q), dtype=bool)
         closest, normal = np.zeros((len(q), 3)), np.zeros((len(q), 3))
@@ -109,11 +110,15 @@ class FaceGrid:
 
     def _nearest(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         row, tri = self._pairs(q)
-        # Lower bounds of each pair's distance: the triangle's bounding sphere, its plane. The pair
-        # of the least bound measured exactly bounds each point's answer above: only the pairs
-        # whose lower bound is below that are measured exactly, a few per point.
+        # Lower bounds of each pair's distance: from the point to the disc about the triangle's
+        # centroid, in its plane, that holds it. The pair of the least bound measured exactly bounds
+        # each point's answer above: only the pairs whose lower bound is below that are measured
+        # exactly, a few per point.
         gap = q[row] - self.centre[tri]
-        lower = np.maximum(row_norms(gap) - self.radius[tri], np.abs(np.einsum("ij,ij->i", gap, self.normal[tri])))
+        height = np.einsum("ij,ij->i", gap, self.normal[tri])
+        across = np.maximum(np.sqrt(np.maximum(np.einsum("ij,ij->i", gap, gap) - height * height, 0.0))
+                            - self.radius[tri], 0.0)
+        lower = np.sqrt(height * height + across * across)
         first = _first_least(row, lower, len(q))
         point = closest_on_triangles(q[row[first]], *(self.corners[tri[first], k] for k in range(3)))
         upper = np.full(len(q), np.inf)
@@ -223,8 +228,11 @@ def _low(grid: FaceGrid, q: np.ndarray, clearance: np.ndarray) -> tuple[np.ndarr
 
 _GRIDS: "weakref.WeakKeyDictionary[TriMesh, dict]" = weakref.WeakKeyDictionary()
 _GRIDS_LOCK = threading.Lock()
-#: A grid whose cells are wider than this many median edges answers through a finer one first.
+#: A grid answers through a finer one first where that one's cells are narrower by this factor.
 FINER_EDGES = 1.5
+#: The finer grids' cell widths, in median edges, finest first (on the long-haired mouse 1 and 2
+#: edges made 55 candidate faces a point of 277, and grew 0.6× the time of the reach's grid alone).
+FINER_WIDTHS = (1.0, 2.0)
 
 
 def face_grid(mesh: TriMesh, reach: float) -> FaceGrid:
@@ -234,9 +242,12 @@ def face_grid(mesh: TriMesh, reach: float) -> FaceGrid:
         grids = _GRIDS.setdefault(mesh, {})
         key = float(reach)
         if key not in grids:
-            # Hair lies close over the skin: most points' nearest face is within a typical edge,
-            # which cells that wide answer (FaceGrid.nearest); the others ask the reach's cells.
+            # Hair lies close over the skin: most points' nearest face is within a typical edge or
+            # two, which cells that wide answer (FaceGrid.nearest); the others ask the reach's cells.
             edge = median_edge_length(mesh)
-            finer = FaceGrid.of(mesh, edge) if FINER_EDGES * edge < key else None
+            finer = None
+            for width in FINER_WIDTHS:
+                if FINER_EDGES * width * edge < key:
+                    finer = FaceGrid.of(mesh, width * edge, finer)
             grids[key] = FaceGrid.of(mesh, key, finer)
         return grids[key]
