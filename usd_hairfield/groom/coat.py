@@ -290,7 +290,7 @@ def grows_over_skin(mesh: TriMesh, plan: CoatPlan, table: TypeTable, lift: float
     the face across a valley edge ahead, rises across them (:meth:`.streamlines.Skin.tilt`): on
     the mouse at ``lengthScale`` 1 the walk moved
     8 % of the hairs (median displacement 0) for a fifth more of the whole process's time, and the
-    clearance pass on every hair costs 20× (``benchmarks/RESULTS.md``).
+    clearance pass on every hair makes the process 7× as long (``benchmarks/RESULTS.md``).
     """
     if plan.request.gravity > 0:
         return True
