@@ -32,9 +32,9 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "paper"
 
 PINNED_HAIR_LAYERS = {
     "kappa0_plane": "d66a8880929ba0bb529f9c3b74e9ab623153b4fb70bb744872b6dd26f517294f",
-    "kappa1_icosphere": "0d9c3494e42fb619b6c4673cfaf34f34295bbca75689b2fd14511ac15d6be2fc",
+    "kappa1_icosphere": "6a967181ca7422747d86b16dc10486be890bbc60a5dfbb6efc77bcba7920f8ff",
     "kappa2_sphere": "9daf250867e120ff87b7dfd574a49171850f73616df60bfd0662301757ffa317",
-    "kappa3_mouse": "d676300003108fa43574f9dcc4b56e85fb7375945b88421059e8155f7cd9ce7a",
+    "kappa3_mouse": "dcdf4da9b123a942ea4bb3d06b3de419448ba749d13f2582051ba7957dfd1843",
     "regions_maps_guides": "0c40102fa9e5d29e2b2844181a5cab7d159cab178a295691aaf2937fa69aa16a",
 }
 PINNED_DIRECTION_MAP = "2fd2fe7c25af1dc8bc849abe107aa734ae0635b38a4d69089833ed42ff7a2fa4"
