@@ -72,6 +72,19 @@ def median_of(command: list[str], repeat: int) -> tuple[float, int]:
     return statistics.median(r[0] for r in runs), max(r[1] for r in runs)
 
 
+def interleaved(commands: dict, rounds: int) -> tuple[dict, dict]:
+    """Every command once a round, in turn, for ``rounds`` rounds: ``(wall seconds by name, the
+    largest peak RSS bytes by name)``."""
+    times: dict = {name: [] for name in commands}
+    peaks: dict = {name: 0 for name in commands}
+    for _ in range(rounds):
+        for name, command in commands.items():
+            wall, peak, _ = measured(command)
+            times[name].append(wall)
+            peaks[name] = max(peaks[name], peak)
+    return times, peaks
+
+
 def with_count(source: Path, count: int, target: Path) -> Path:
     """A copy of an example asset with another ``hairfield:count``."""
     text = source.read_text()
@@ -142,13 +155,7 @@ def bench_mouse(report, args, work: Path) -> None:
         for name, script in (("blender particles", "blender_hair.py"), ("blender curves", "blender_curves.py")):
             commands[name] = [args.blender_python, str(BENCH / script), str(MOUSE), str(MOUSE_HAIRS),
                               str(work / f"{script}.usdc")]
-    times: dict = {name: [] for name in commands}
-    peaks: dict = {name: 0 for name in commands}
-    for _ in range(repeat):
-        for name, command in commands.items():
-            wall, peak, _ = measured(command)
-            times[name].append(wall)
-            peaks[name] = max(peaks[name], peak)
+    times, peaks = interleaved(commands, repeat)
     mine = statistics.median(times["usdhair"])
     report.line(f"Mouse coat ({hairs:,} hairs; with its viewport proxy {curves:,} curves and {points:,} "
                 f"points written, which the floor writes too), {repeat} interleaved runs each, whole processes:")
@@ -227,13 +234,7 @@ def bench_scale(report, args, work: Path) -> None:
     commands = {"usdhair": usdhair("process", source, "-o", out),
                 "floor": [sys.executable, str(BENCH / "floor.py"), str(curves), str(points),
                           str(work / "floor.usdc"), str(chunk)]}
-    times: dict = {name: [] for name in commands}
-    peaks: dict = {name: 0 for name in commands}
-    for _ in range(pairs):
-        for name, command in commands.items():
-            wall, peak, _ = measured(command)
-            times[name].append(wall)
-            peaks[name] = max(peaks[name], peak)
+    times, peaks = interleaved(commands, pairs)
     report.line(f"{hairs:,} hairs on the mouse ({curves:,} curves with the proxy, {points:,} points, "
                 f"prims of at most {chunk:,} curves), {pairs} interleaved pairs, whole processes:")
     report.line("")
