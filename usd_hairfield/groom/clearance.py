@@ -30,8 +30,12 @@ from ..ragged import ragged_arange
 #: Rounds of lift and turn back to the segment's length; a segment still low after them leaves its
 #: start along its end's nearest face's normal (every segment keeps its length).
 ROUNDS = 3
-#: Points whose nearest faces are looked for at once (bounds the memory of their pairs).
+#: Points whose nearest faces are looked for at once, and their candidate (point, face) pairs at
+#: most (a point at least): bound the memory of their pairs.
 POINTS_PER_BLOCK = 4096
+PAIRS_PER_BLOCK = 1 << 21
+#: (triangle, cell) entries of a grid's lists made at once (bounds the memory of building them).
+ENTRIES_PER_BLOCK = 1 << 22
 _OFFSETS = np.stack(np.meshgrid(*[np.arange(-1, 2)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
 
 
@@ -44,8 +48,9 @@ class FaceGrid:
     corners : (m, 3, 3) triangle corners; normal : (m, 3) unit face normals.
     centre, radius : (m, 3), (m,) each triangle's bounding sphere about its centroid.
     low : (3,) the grid's corner; shape : (3,) cells along each axis; cell : cube width, scene units.
-    first : (cells + 1,) where each cell's triangles start in ``triangle`` (CSR): those whose
-        bounding box overlaps the cell or one of its neighbours.
+    key : (c,) the cells listing a triangle, ascending; first : (c + 1,) where each one's triangles
+        start in ``triangle`` (CSR): those whose bounding box overlaps the cell or one of its
+        neighbours, ascending.
     """
 
     corners: np.ndarray
@@ -55,6 +60,7 @@ class FaceGrid:
     low: np.ndarray
     shape: np.ndarray
     cell: float
+    key: np.ndarray
     first: np.ndarray
     triangle: np.ndarray
     finer: "FaceGrid | None" = None
@@ -74,15 +80,8 @@ class FaceGrid:
         lo = np.floor((corners.min(axis=1) - low) / cell).astype(np.int64) - 1
         span = np.floor((corners.max(axis=1) - low) / cell).astype(np.int64) + 2 - lo
         shape = (lo + span).max(axis=0, initial=0) + 1
-        # Every (triangle, cell) of each triangle's widened box, by mixed-radix counting within it.
-        per = span.prod(axis=1)
-        tri, rank = ragged_arange(per)
-        s = span[tri]
-        ijk = lo[tri] + np.stack([rank // (s[:, 1] * s[:, 2]), (rank // s[:, 2]) % s[:, 1], rank % s[:, 2]], axis=1)
-        key = (ijk[:, 0] * shape[1] + ijk[:, 1]) * shape[2] + ijk[:, 2]
-        order = np.argsort(key, kind="stable")
-        first = np.searchsorted(key[order], np.arange(shape.prod() + 1))
-        return cls(corners, triangle_normals(mesh), centre, radius, low, shape, cell, first, tri[order], finer)
+        key, first, triangle = _cell_lists(lo, span, shape)
+        return cls(corners, triangle_normals(mesh), centre, radius, low, shape, cell, key, first, triangle, finer)
 
     def nearest(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The nearest face point of points ``q`` (k, 3) among the faces in their 27 cells.
@@ -103,9 +102,13 @@ class FaceGrid:
             far = row_norms(q - closest) * (1 + 1e-6) + 1e-12 > self.finer.cell
             rest = np.flatnonzero(~found | far)
             found[rest] = False
-        for start in range(0, len(rest), POINTS_PER_BLOCK):
-            at = rest[start:start + POINTS_PER_BLOCK]
-            found[at], closest[at], normal[at] = self._nearest(q[at])
+        # Blocks of points whose candidate pairs stay bounded (each point's answer is its own).
+        count = np.cumsum(self._listed(q[rest])[1])
+        cuts = np.searchsorted(count, np.arange(PAIRS_PER_BLOCK, count[-1] if len(count) else 0, PAIRS_PER_BLOCK))
+        cuts = np.union1d(cuts, np.arange(POINTS_PER_BLOCK, len(rest), POINTS_PER_BLOCK))
+        for at in np.split(rest, cuts):
+            if len(at):
+                found[at], closest[at], normal[at] = self._nearest(q[at])
         return found, closest, normal
 
     def _nearest(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -140,13 +143,55 @@ class FaceGrid:
 
     def _pairs(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(row, triangle) of every triangle listed in each point's cell, rows ascending."""
-        ijk = np.floor((q - self.low) / self.cell).astype(np.int64)
-        valid = ((ijk >= 0) & (ijk < self.shape)).all(axis=1)
-        key = np.where(valid, (ijk[:, 0] * self.shape[1] + ijk[:, 1]) * self.shape[2] + ijk[:, 2], 0)
-        start = self.first[key]
-        count = np.where(valid, self.first[key + 1] - start, 0)
+        start, count = self._listed(q)
         row, k = ragged_arange(count)
         return row, self.triangle[start[row] + k]
+
+    def _listed(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Where the triangles listed in each point's cell start in :attr:`triangle`, and how many."""
+        ijk = np.floor((q - self.low) / self.cell).astype(np.int64)
+        valid = ((ijk >= 0) & (ijk < self.shape)).all(axis=1)
+        key = np.where(valid, (ijk[:, 0] * self.shape[1] + ijk[:, 1]) * self.shape[2] + ijk[:, 2], -1)
+        at = np.minimum(np.searchsorted(self.key, key), len(self.key) - 1)
+        listed = (self.key[at] == key) if len(self.key) else np.zeros(len(q), dtype=bool)
+        start = self.first[at] if len(self.key) else np.zeros(len(q), dtype=np.int64)
+        return start, np.where(listed, self.first[np.minimum(at + 1, len(self.key))] - start, 0)
+
+
+def _cell_lists(lo: np.ndarray, span: np.ndarray, shape: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The cells' triangle lists of :class:`FaceGrid` (``key``, ``first``, ``triangle`` int32) for
+    triangles whose widened boxes start at cell ``lo`` (m, 3) and ``span`` (m, 3) cells: every
+    (triangle, cell) by mixed-radix counting within each box, :data:`ENTRIES_PER_BLOCK` at a time
+    (counted first, then filled), and only the cells listing a triangle kept."""
+    per = span.prod(axis=1)
+    ends = np.cumsum(per)
+    cuts = np.unique(np.searchsorted(ends, np.arange(ENTRIES_PER_BLOCK, ends[-1] if len(ends) else 0,
+                                                     ENTRIES_PER_BLOCK), side="right"))
+    blocks = [b for b in np.split(np.arange(len(per)), cuts) if len(b)]
+
+    def cells(rows):
+        tri, rank = ragged_arange(per[rows])
+        s = span[rows][tri]
+        ijk = lo[rows][tri] + np.stack([rank // (s[:, 1] * s[:, 2]), (rank // s[:, 2]) % s[:, 1], rank % s[:, 2]], axis=1)
+        return rows[tri], (ijk[:, 0] * shape[1] + ijk[:, 1]) * shape[2] + ijk[:, 2]
+
+    counted = [np.unique(cells(rows)[1], return_counts=True) for rows in blocks]
+    key = np.unique(np.concatenate([k for k, _ in counted])) if counted else np.zeros(0, np.int64)
+    filled = np.zeros(len(key) + 1, dtype=np.int64)
+    for k, n in counted:
+        filled[np.searchsorted(key, k) + 1] += n
+    first = np.cumsum(filled)
+    triangle = np.zeros(first[-1], dtype=np.int32)
+    filled = first[:-1].copy()                 # where each cell's next triangle goes
+    for rows in blocks:                        # blocks in triangle order: each list stays ascending
+        tri, k = cells(rows)
+        order = np.argsort(k, kind="stable")
+        tri, at = tri[order], np.searchsorted(key, k[order])
+        run = np.flatnonzero(np.r_[True, at[1:] != at[:-1]])
+        rank = np.arange(len(at)) - np.repeat(run, np.diff(np.append(run, len(at))))
+        triangle[filled[at] + rank] = tri
+        np.add.at(filled, at[run], np.diff(np.append(run, len(at))))
+    return key, first, triangle
 
 
 def _row_least(row: np.ndarray, value: np.ndarray, rows: int) -> np.ndarray:

@@ -49,6 +49,12 @@ NEAR = 3.75
 RISE_MARGIN = np.radians(0.0)
 #: The least angle (radians) a hair keeps over its root's face: the polygonal skin is the skin.
 FACE_CLEARANCE = np.radians(2.0)
+#: A mesh with more than COARSER triangles per cube COARSE_CUBE skin samples' spacing wide has its
+#: table made on one triangle per cube (:meth:`ReachTable.of`): on a sphere of 1.3M faces whose
+#: hairs reach 60 edges, 60k stand-ins (the paper's models and the mouse at lengthScale 5 have
+#: fewer than 4 triangles a cube: their tables are made triangle by triangle).
+COARSE_CUBE = 0.5
+COARSER = 4
 
 
 @dataclass(frozen=True, eq=False)
@@ -75,37 +81,40 @@ class ReachTable:
     @classmethod
     def of(cls, mesh: TriMesh, reach: float, rise: float) -> "ReachTable":
         """The table for hairs up to ``reach`` long (scene units) whose lowest line rises at ``rise``
-        (radians) over their root's tangent plane."""
+        (radians) over their root's tangent plane.
+
+        On a mesh finer than the skin's samples (more than :data:`COARSER` triangles per cube
+        :data:`COARSE_CUBE` samples' spacing wide) one triangle per cube stands for the others in
+        it: each takes its stand-in's table and frame, less the farthest its corners lie from the
+        stand-in's centre (not its own), with the lift and the fall judged less the most a normal
+        in the cube turns from the stand-in's: the same skin seen from a little farther, a shorter
+        free length. The pairs are looked at :data:`PAIRS_PER_BLOCK` at a time."""
         corners = mesh.points[mesh.triangles]
         centre = corners.mean(axis=1)
-        spread = row_norms(corners - centre[:, None]).max(axis=1)        # root to centre, at most
         normals = vertex_normals(mesh)
         normal = normalize_rows(normals[mesh.triangles].sum(axis=1))
         axis = np.eye(3)[np.argmin(np.abs(normal), axis=1)]
         first = normalize_rows(np.cross(normal, axis))
         second = np.cross(normal, first)
-        free = np.full((len(centre), SECTORS), np.inf)
         samples = _samples(mesh.points, reach / SAMPLES_PER_REACH)
+        stand, owner = _cubes(centre, COARSE_CUBE * reach / SAMPLES_PER_REACH)
+        if len(centre) > COARSER * len(stand):
+            tilt = np.zeros(len(stand))
+            turn = np.arccos(np.clip(np.einsum("ij,ij->i", normal, normal[stand[owner]]), -1.0, 1.0))
+            np.maximum.at(tilt, owner, turn)
+        else:
+            stand, owner, tilt = np.arange(len(centre)), np.arange(len(centre)), None
+        # A root of triangle t is at most this far from its stand-in's centre (its own when alone).
+        spread = row_norms(corners - centre[stand[owner]][:, None]).max(axis=1)
+        free = np.full((len(stand), SECTORS), np.inf)
         radius = reach + float(spread.max(initial=0.0))
         if len(centre) and len(samples) and radius > 0.0:
-            i, j, x, y, height = _relief(centre, normal, first, second, mesh.points[samples], radius)
-            flat = np.sqrt(x * x + y * y)
-            # Slopes compared as tangents (no arctan over every pair). Within a couple of edges the
-            # shape is the root face's (root_tilt): the points' angles there are the mesh's facets,
-            # not the skin's bends.
-            rises = height > np.tan(rise - RISE_MARGIN) * flat
-            falls = np.flatnonzero(height < -np.tan(FALL_ANGLE) * flat)
-            # Skin falls away only where it faces the same way: the far side of a leg or an ear
-            # lies below the tangent plane too, and a straight hair passes far over it.
-            rises[falls] = np.einsum("ij,ij->i", normals[samples[j[falls]]], normal[i[falls]]) > FACING
-            blocked = np.flatnonzero(rises)
-            i, x, y, height, flat = i[blocked], x[blocked], y[blocked], height[blocked], flat[blocked]
-            distance = np.hypot(flat, height)
-            far = distance > NEAR * spread[i]
-            np.minimum.at(free.reshape(-1), i[far] * SECTORS + _sector(x[far], y[far]), distance[far])
+            near = NEAR * row_norms(corners[stand] - centre[stand][:, None]).max(axis=1)
+            _blocked_reach(free, centre[stand], normal[stand], first[stand], second[stand], near, tilt,
+                           normals, samples, mesh.points, radius, rise)
         # From any point of the triangle, not only its centre: a root is up to ``spread`` away.
-        free = np.maximum(free - spread[:, None], 0.0)
-        return cls(free, first, second)
+        free = np.maximum(free[owner] - spread[:, None], 0.0)
+        return cls(free, first[stand[owner]], second[stand[owner]])
 
     def too_long(self, tri: np.ndarray, direction: np.ndarray, length: np.ndarray) -> np.ndarray:
         """(h,) bool: hairs of ``length`` (h,) from ``tri`` along ``direction`` longer than their
@@ -129,18 +138,71 @@ class ReachTable:
 #: Up to this many (triangle, sample) pairs, every pair is looked at by matrix products: a small
 #: mesh's pairs cost less so than searching them out.
 DENSE_PAIRS = 1 << 22
+#: Candidate (centre, sample) pairs a large mesh's table looks at at once (bounds its memory).
+PAIRS_PER_BLOCK = 1 << 22
+
+
+def _blocked_reach(free: np.ndarray, centre: np.ndarray, normal: np.ndarray, first: np.ndarray,
+                   second: np.ndarray, near: np.ndarray, tilt: np.ndarray | None, normals: np.ndarray,
+                   samples: np.ndarray, points: np.ndarray, radius: float, rise: float) -> None:
+    """Lower ``free`` (k, SECTORS) in place to the distance of every blocking skin sample from each
+    centre (k, 3) in its sector, past ``near`` (k,); ``tilt`` (k,) radians taken off the lift and
+    the fall (None: none). Blocks of centres whose candidate pairs stay under
+    :data:`PAIRS_PER_BLOCK`; the minimum does not depend on them."""
+    at = points[samples]
+    dense = len(centre) * len(at) <= DENSE_PAIRS
+    blocks = [np.arange(len(centre))] if dense else _pair_blocks(centre, at, radius)
+    for rows in blocks:
+        i, j, x, y, height = _relief(centre[rows], normal[rows], first[rows], second[rows], at,
+                                     radius, dense)
+        i = rows[i]
+        flat = np.sqrt(x * x + y * y)
+        # Slopes compared as tangents (no arctan over every pair). Within a couple of edges the
+        # shape is the root face's (root_tilt): the points' angles there are the mesh's facets,
+        # not the skin's bends.
+        if tilt is None:
+            lift, fall = np.tan(rise - RISE_MARGIN), np.tan(FALL_ANGLE)
+        else:
+            lift, fall = np.tan(rise - RISE_MARGIN - tilt[i]), np.tan(np.maximum(FALL_ANGLE - tilt[i], 0.0))
+        rises = height > lift * flat
+        falls = np.flatnonzero(height < -fall * flat)
+        # Skin falls away only where it faces the same way: the far side of a leg or an ear
+        # lies below the tangent plane too, and a straight hair passes far over it.
+        rises[falls] = np.einsum("ij,ij->i", normals[samples[j[falls]]], normal[i[falls]]) > FACING
+        blocked = np.flatnonzero(rises)
+        i, x, y, height, flat = i[blocked], x[blocked], y[blocked], height[blocked], flat[blocked]
+        distance = np.hypot(flat, height)
+        far = distance > near[i]
+        np.minimum.at(free.reshape(-1), i[far] * SECTORS + _sector(x[far], y[far]), distance[far])
+
+
+def _pair_blocks(centre: np.ndarray, points: np.ndarray, radius: float) -> list[np.ndarray]:
+    """Runs of the centres whose candidates (the points in the 27 cubes ``radius`` wide about
+    each one's cube) add up to about :data:`PAIRS_PER_BLOCK` at most (at least one centre a run)."""
+    low = np.minimum(centre.min(axis=0), points.min(axis=0))
+    dims = np.floor((np.maximum(centre.max(axis=0), points.max(axis=0)) - low) / radius).astype(np.int64) + 3
+    key = lambda cell: (cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]  # noqa: E731
+    occupied, count = np.unique(key(np.floor((points - low) / radius).astype(np.int64) + 1), return_counts=True)
+    cell = np.floor((centre - low) / radius).astype(np.int64) + 1
+    candidates = np.zeros(len(centre), dtype=np.int64)
+    for offset in np.stack(np.meshgrid(*[np.arange(-1, 2)] * 3, indexing="ij"), axis=-1).reshape(-1, 3):
+        k = key(cell + offset)
+        at = np.minimum(np.searchsorted(occupied, k), len(occupied) - 1)
+        candidates += np.where(occupied[at] == k, count[at], 0)
+    cut = np.searchsorted(np.cumsum(candidates), np.arange(PAIRS_PER_BLOCK, candidates.sum(), PAIRS_PER_BLOCK))
+    return [rows for rows in np.split(np.arange(len(centre)), np.unique(cut)) if len(rows)]
 
 
 def _relief(centre: np.ndarray, normal: np.ndarray, first: np.ndarray, second: np.ndarray,
-            points: np.ndarray, radius: float) -> tuple[np.ndarray, ...]:
+            points: np.ndarray, radius: float, dense: bool) -> tuple[np.ndarray, ...]:
     """The skin points within ``radius`` of each triangle's centre, in that centre's frame.
 
     Returns ``i``, ``j`` (q,) the centre and the point of each pair; ``x``, ``y``, ``height`` (q,)
     the point's offset along ``first``, ``second`` and ``normal`` (scene units). A small mesh's
-    pairs come from matrix products in float32 (a table of hair lengths needs no more), a large
-    one's from :func:`.pairs.close_pairs`.
+    pairs (``dense``) come from matrix products in float32 (a table of hair lengths needs no more),
+    a large one's from :func:`.pairs.close_pairs`.
     """
-    if len(centre) * len(points) <= DENSE_PAIRS:
+    if dense:
         frame = np.concatenate([first, second, normal]).astype(np.float32)        # (3m, 3)
         offset = frame @ points.T.astype(np.float32)
         offset -= np.einsum("ij,ij->i", frame, np.tile(centre, (3, 1)).astype(np.float32))[:, None]
@@ -164,11 +226,17 @@ def _sector(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 def _samples(points: np.ndarray, spacing: float) -> np.ndarray:
     """(k,) indices of the mesh's points, one per cube ``spacing`` wide where they lie closer: the skin's shape at
     the scale of a hair costs the same on a fine mesh as on a coarse one."""
+    return np.sort(_cubes(points, spacing)[0])
+
+
+def _cubes(points: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """(k,) the first of ``points`` (n, 3) in every occupied cube ``spacing`` wide, and (n,) every
+    point's cube among them (every point its own cube when ``spacing`` is not positive)."""
     if not spacing > 0.0 or not len(points):
-        return np.arange(len(points))
+        return np.arange(len(points)), np.arange(len(points))
     cell = np.floor((points - points.min(axis=0)) / spacing).astype(np.int64)
-    _, first = np.unique(cell, axis=0, return_index=True)
-    return np.sort(first)
+    _, first, owner = np.unique(cell, axis=0, return_index=True, return_inverse=True)
+    return first, owner.reshape(-1)
 
 
 def root_tilt(face_normal: np.ndarray, direction: np.ndarray, normal: np.ndarray,
