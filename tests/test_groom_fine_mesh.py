@@ -1,0 +1,33 @@
+"""Long fur on a finely tessellated mesh (issue 13): the reach table's memory follows the skin's
+samples, not the triangles times the samples within a hair's reach."""
+
+import tracemalloc
+
+import numpy as np
+
+from meshes import icosphere
+from usd_hairfield.groom.reach import ReachTable
+
+
+def test_reach_table_of_a_fine_mesh_stays_small_and_free_over_a_sphere():
+    # 20,480 triangles, hairs 1.2 radii long (over 35 edges): the table triangle by triangle paired
+    # every triangle with ~200 skin samples and traced 1.2 GiB; one stand-in a cube, 70 MiB.
+    mesh = icosphere(5, radius=1.0)
+    tracemalloc.start()
+    try:
+        table = ReachTable.of(mesh, 1.2, np.radians(20.0))
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 256 * 2**20
+    # A sphere neither rises above a hair nor falls away by 40° within 1.2 radii (a chord of 1.29
+    # radii does): the stand-ins, judging the fall less their cube's turn of the normal (7°) and
+    # from up to their margin away, stop hairs shorter than that (conservative), but none shorter
+    # than 0.9 radii.
+    assert table.free.shape == (len(mesh.triangles), 16)
+    assert table.least.min() > 0.9
+    # Every triangle's frame is a unit tangent frame near its own normal.
+    centre = mesh.points[mesh.triangles].mean(axis=1)
+    normal = centre / np.linalg.norm(centre, axis=1)[:, None]
+    assert np.allclose(np.linalg.norm(table.first, axis=1), 1.0)
+    assert np.abs(np.einsum("ij,ij->i", table.first, normal)).max() < 0.1
