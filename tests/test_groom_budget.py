@@ -9,6 +9,7 @@ import pytest
 from meshes import grid_plane, icosphere
 from usd_hairfield.errors import BudgetError, InputError
 from usd_hairfield.groom import CoatRequest, bytes_per_hair, estimate_hairs, plan_coat, resolve_types
+from usd_hairfield.groom.budget import estimate_memory
 from test_groom_density import FlatField
 
 
@@ -37,11 +38,12 @@ def test_max_hairs_caps_and_the_budget_limits():
     mesh = grid_plane(4, 4, 10.0)                         # 100 mm² → 6,320 hairs
     capped = plan_coat(mesh, FlatField(), CoatRequest(mm_per_unit=1.0, max_hairs=1000))
     assert (capped.n_hairs, capped.asked_hairs) == (1000, 6320)
-    per_hair = bytes_per_hair(resolve_types("mouse"))
-    assert 250 <= per_hair <= 450
+    per_hair = bytes_per_hair(resolve_types("mouse"))     # plan 40 + layer 16·P + 64, P ≈ 5.4
+    assert 150 <= per_hair <= 250
+    need = estimate_memory(6320, resolve_types("mouse")).total
     with pytest.raises(BudgetError, match="memory budget"):
-        plan_coat(mesh, FlatField(), CoatRequest(mm_per_unit=1.0, memory_budget=6320 * per_hair - 1))
-    plan = plan_coat(mesh, FlatField(), CoatRequest(mm_per_unit=1.0, memory_budget=6320 * per_hair))
+        plan_coat(mesh, FlatField(), CoatRequest(mm_per_unit=1.0, memory_budget=need - 1))
+    plan = plan_coat(mesh, FlatField(), CoatRequest(mm_per_unit=1.0, memory_budget=need))
     assert plan.n_hairs == 6320
     assert estimate_hairs(mesh, CoatRequest(count=12)) == 12
 
@@ -68,7 +70,7 @@ def test_long_coats_count_their_streamline_points():
     short, laid = bytes_per_hair(types), bytes_per_hair(types, np.ones(len(types)))
     assert laid > 1.5 * short                             # 10+ segments a streamline, about 5 drawn
     hairs = 5000
-    budget = hairs * short                                # fits just, as drawn
+    budget = estimate_memory(hairs, types).total          # fits just, as drawn
     request = CoatRequest(mm_per_unit=1.0, count=hairs, memory_budget=budget)
     assert plan_coat(mesh, FlatField(), request).n_hairs == hairs             # short hair: drawn
     for long_coat in (dict(length_scale=5.0), dict(gravity=1.0, down=(0.0, 0.0, -1.0))):

@@ -1,36 +1,131 @@
 """How many hairs a request makes and whether they fit in memory — known before any sampling.
 
-Bytes per hair (``P`` = mean curve points per hair; the mouse preset has ``P`` ≈ 5.6, 343 bytes):
+A coat is grown and written chunk by chunk (:data:`CHUNK_HAIRS` hairs a chunk, the freed heap
+handed back after each), so what a process holds at its peak is, term by term (``P`` = mean curve
+points per hair, :func:`.shapes.mean_points_per_hair`; the mouse preset drawn has ``P`` ≈ 5.4,
+grown as streamlines ``P`` ≈ 11.7):
 
-* the plan: root triangle 8 + barycentric 24 + type 4 + region 4 = 40;
-* the :class:`~.coat.Coat`: points 12·P + widths 4·P + counts 4 + type 4 + root triangle 8 +
-  barycentric 24 + direction 12 + region 4 = 16·P + 56;
-* the USD layer the coat is written into holds another copy: points and widths 16·P + counts 4 +
-  uniform primvars (type token 8, type id 4, face 4, triangle 12, barycentric 12, direction 12,
-  st 8) = 16·P + 64.
+* the runtime: the interpreter, numpy, USD, a small mesh and its field, :data:`RUNTIME_BYTES`;
+* the plan, for every hair: root triangle 8 + barycentric 24 + type 4 + region 4 = 40 bytes;
+* the hair layer being written, for every hair (it holds every chunk written until it is saved):
+  points and widths 16·P + counts 4 + uniform primvars (type token 8, type id 4, face 4, triangle
+  12, barycentric 12, direction 12, st 8) = 16·P + 64 bytes;
+* one chunk's :class:`~.coat.Coat` (points 12·P + widths 4·P + counts 4 + type 4 + root triangle 8
+  + barycentric 24 + direction 12 + region 4 = 16·P + 56 bytes a hair) while it is joined and
+  converted into the layer's arrays: its points and widths once more than the layer's copy (16·P)
+  and :data:`CHUNK_HAIR_BYTES` of per-hair arrays (the coat's 56 bytes a few times over, its
+  blocks' pieces and the joined arrays, and the uniform primvars being built), fitted to measured
+  peaks;
+* the growth's temporaries of the blocks grown at once (:data:`BLOCKS_AT_ONCE` blocks of
+  :data:`GROW_BLOCK` hairs): the (hair, segment) grids and the streamlines' walk over the skin,
+  :data:`BLOCK_BYTES_PER_SEGMENT` a segment;
+* when any hair is a streamline, each block's clearance queries: up to
+  :data:`.clearance.PAIRS_PER_BLOCK` (point, face) pairs at :data:`PAIR_BYTES` a pair.
 
-Streamlines (long hair, :mod:`.streamlines`) have at least 10 segments: ``P`` counts them by an upper
-bound of their share per type. Growing one chunk needs about 150 bytes per segment on top, for the
-chunk only.
+Only the plan and the layer grow with the whole coat; the chunk and block terms are bounded by a
+chunk's and a block's hairs; what the heap keeps between frees (freed blocks not yet handed back,
+USD's own bookkeeping) is in the rounded-up chunk terms. Measured peaks against this estimate:
+``benchmarks/RESULTS.md`` (issue 13 item 5). Not modelled: meshes far finer than their hairs (the
+field solve and the skin tables grow with the triangles), and forked workers (``--jobs`` > 1:
+each holds a chunk of its own).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import BudgetError
 from ..mesh.topology import TriMesh
 from ..schema import tokens
+from .clearance import PAIRS_PER_BLOCK
 from .density import density_field
 from .presets import HairType
 from .shapes import mean_points_per_hair
 from .request import CoatRequest
 
+#: Hairs a chunk of the coat is grown and written in (``io.hair_prim.CHUNK_HAIRS``, which the tests
+#: hold equal: the groom stage may not import ``io``).
+CHUNK_HAIRS = 1_000_000
+#: Hairs grown at once within a chunk (``coat.GROW_BLOCK``), and how many blocks grow side by side
+#: (the threads of ``pipeline.parallel.GROW_THREADS``, at most 2).
+GROW_BLOCK = 65_536
+BLOCKS_AT_ONCE = 2
+#: Bytes per hair of the plan (root triangle, barycentric, type, region).
+PLAN_BYTES = 40
+#: Bytes per hair of a chunk's per-hair arrays while it is joined and converted (besides its
+#: points and widths, 16·P).
+CHUNK_HAIR_BYTES = 340
+#: Growth temporaries per segment of a hair of a block being grown.
+BLOCK_BYTES_PER_SEGMENT = 150
+#: Bytes of one (point, face) pair of a clearance query: indices, distances, vectors.
+PAIR_BYTES = 48
+#: The process before any hair: interpreter, numpy, USD, a small mesh and its field.
+RUNTIME_BYTES = 160 << 20
+
+
+@dataclass(frozen=True)
+class MemoryEstimate:
+    """The estimated peak of growing and writing a coat, term by term (bytes).
+
+    Attributes
+    ----------
+    hairs : the coat's hairs.
+    points_per_hair : mean curve points per hair (``P``).
+    runtime, plan, layer, chunk, blocks, clearance : the terms of the module docstring.
+    """
+
+    hairs: int
+    points_per_hair: float
+    runtime: int
+    plan: int
+    layer: int
+    chunk: int
+    blocks: int
+    clearance: int
+
+    @property
+    def total(self) -> int:
+        """The estimated peak resident memory."""
+        return self.runtime + self.plan + self.layer + self.chunk + self.blocks + self.clearance
+
+    @property
+    def per_hair(self) -> int:
+        """Bytes that stay for every hair of the coat (plan and layer)."""
+        return int(round((self.plan + self.layer) / max(self.hairs, 1)))
+
+
+def chunk_bytes(points_per_hair: float) -> float:
+    """Bytes of one hair of the chunk being joined and converted: 16·P + :data:`CHUNK_HAIR_BYTES`."""
+    return 16.0 * points_per_hair + CHUNK_HAIR_BYTES
+
+
+def layer_bytes(points_per_hair: float) -> float:
+    """Bytes of one hair in the hair layer being written: 16·P + 64."""
+    return 16.0 * points_per_hair + 64.0
+
+
+def estimate_memory(n_hairs: int, types: tuple[HairType, ...], laid: np.ndarray | None = None,
+                    chunk_hairs: int = CHUNK_HAIRS) -> MemoryEstimate:
+    """The peak memory of growing and writing ``n_hairs`` of these types, chunk by chunk, the
+    shares ``laid`` (T,) of each type grown as streamlines (none when None)."""
+    n = max(int(n_hairs), 0)
+    p = mean_points_per_hair(types, laid)
+    chunk = min(n, int(chunk_hairs))
+    block = min(chunk, BLOCKS_AT_ONCE * GROW_BLOCK)
+    streamlines = n > 0 and laid is not None and bool(np.any(np.asarray(laid) > 0.0))
+    return MemoryEstimate(
+        hairs=n, points_per_hair=p, runtime=RUNTIME_BYTES, plan=PLAN_BYTES * n,
+        layer=int(n * layer_bytes(p)), chunk=int(chunk * chunk_bytes(p)),
+        blocks=int(block * max(p - 1.0, 0.0) * BLOCK_BYTES_PER_SEGMENT),
+        clearance=BLOCKS_AT_ONCE * PAIRS_PER_BLOCK * PAIR_BYTES if streamlines else 0)
+
 
 def bytes_per_hair(types: tuple[HairType, ...], laid: np.ndarray | None = None) -> int:
-    """Estimated bytes each hair of a whole coat holds at once (see the module docstring), the
-    shares ``laid`` (T,) of each type grown as streamlines (none when None)."""
-    return int(round(32.0 * mean_points_per_hair(types, laid) + 164.0))
+    """Bytes each hair of a coat holds to the end of the run (plan and layer: see the module
+    docstring), the shares ``laid`` (T,) of each type grown as streamlines (none when None)."""
+    return int(round(PLAN_BYTES + layer_bytes(mean_points_per_hair(types, laid))))
 
 
 def estimate_hairs(mesh: TriMesh, request: CoatRequest) -> int:
@@ -47,7 +142,7 @@ def capped_hairs(n_hairs: int, request: CoatRequest) -> int:
 
 
 def check_budget(n_hairs: int, request: CoatRequest, types: tuple[HairType, ...], laid=None) -> None:
-    """Refuse a coat above ``request.memory_budget``.
+    """Refuse a coat whose estimated peak (:func:`estimate_memory`) is above ``request.memory_budget``.
 
     ``laid`` bounds the share of each type's hairs grown as streamlines: (T,), or a function giving
     it (:func:`.coat.streamline_shares`, called only when the coat fits with none and not with all);
@@ -61,17 +156,17 @@ def check_budget(n_hairs: int, request: CoatRequest, types: tuple[HairType, ...]
     if laid is None:
         laid = np.full(len(types), 1.0 if request.gravity > 0.0 and request.method == "field" else 0.0)
     elif callable(laid):
-        fits = [n_hairs * bytes_per_hair(types, np.full(len(types), share)) <= request.memory_budget
+        fits = [estimate_memory(n_hairs, types, np.full(len(types), share)).total <= request.memory_budget
                 for share in (0.0, 1.0)]
         laid = np.full(len(types), float(fits[1])) if fits[0] == fits[1] else laid()
-    per_hair = bytes_per_hair(types, laid)
-    need = n_hairs * per_hair
-    if need > request.memory_budget:
+    need = estimate_memory(n_hairs, types, laid)
+    if need.total > request.memory_budget:
         raise BudgetError(
-            f"the coat would have {n_hairs:,} hairs needing about {_gib(need)} ({per_hair} bytes per "
-            f"hair), over the memory budget of {_gib(request.memory_budget)}; set {tokens.COUNT} or "
-            f"lower {tokens.DENSITY_PRIMVAR}, or cap it with usdhair process --max-hairs N "
-            f"(or --count N)")
+            f"the coat would have {n_hairs:,} hairs needing about {_gib(need.total)} ({need.per_hair} "
+            f"bytes per hair, and {_gib(need.chunk + need.blocks + need.clearance)} for the chunk "
+            f"being grown), over the memory budget of {_gib(request.memory_budget)}; set "
+            f"{tokens.COUNT} or lower {tokens.DENSITY_PRIMVAR}, or cap it with usdhair process "
+            f"--max-hairs N (or --count N)")
 
 
 def _gib(n_bytes: float) -> str:
