@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from usd_hairfield.groom import budget, clearance, coat, resolve_types
+from usd_hairfield.groom import budget, clearance, resolve_types
 from usd_hairfield.groom.budget import (BLOCKS_AT_ONCE, CHUNK_HAIRS, bytes_per_hair, chunk_bytes,
                                         estimate_memory)
 from usd_hairfield.io import hair_prim
@@ -21,7 +21,6 @@ COUNT_LINE = "        uniform int hairfield:count = 224339\n"
 def test_the_estimate_knows_the_pipelines_chunks_and_blocks():
     # The groom stage may not import io or pipeline: its copies of their sizes are held here.
     assert CHUNK_HAIRS == hair_prim.CHUNK_HAIRS
-    assert budget.GROW_BLOCK == coat.GROW_BLOCK
     assert BLOCKS_AT_ONCE >= parallel.GROW_THREADS
 
 

@@ -42,15 +42,14 @@ from ..schema import tokens
 from .clearance import PAIRS_PER_BLOCK
 from .density import density_field
 from .presets import HairType
-from .shapes import mean_points_per_hair
+from .shapes import GROW_BLOCK, mean_points_per_hair
 from .request import CoatRequest
 
 #: Hairs a chunk of the coat is grown and written in (``io.hair_prim.CHUNK_HAIRS``, which the tests
 #: hold equal: the groom stage may not import ``io``).
 CHUNK_HAIRS = 1_000_000
-#: Hairs grown at once within a chunk (``coat.GROW_BLOCK``), and how many blocks grow side by side
-#: (the threads of ``pipeline.parallel.GROW_THREADS``, at most 2).
-GROW_BLOCK = 65_536
+#: How many blocks of :data:`.shapes.GROW_BLOCK` hairs grow side by side (the threads of
+#: ``pipeline.parallel.GROW_THREADS``, at most 2).
 BLOCKS_AT_ONCE = 2
 #: Bytes per hair of the plan (root triangle, barycentric, type, region).
 PLAN_BYTES = 40

@@ -30,7 +30,7 @@ from .roots import blue_noise_roots, white_noise_roots
 from .sampling import allocate
 from .reach import ReachTable, face_lean, reach_table
 from .clearance import FaceGrid, face_grid
-from .shapes import LAID_SEGMENTS, PIECE_JITTER, SIZE_CUT, TypeTable, grow_shapes
+from .shapes import GROW_BLOCK, LAID_SEGMENTS, PIECE_JITTER, SIZE_CUT, TypeTable, grow_shapes
 from .skin import skin_walk
 from .streamlines import Skin, checked_length, walk_moves
 
@@ -242,12 +242,6 @@ def allocate_types(types: tuple[HairType, ...], region_id: np.ndarray, region_na
     labels = np.repeat(np.arange(len(types), dtype=np.int32), allocate(len(free), share))
     type_id[free] = rng.permutation(labels)
     return type_id
-
-
-#: Hairs grown at once within a chunk: their (hair, segment) temporaries stay in the processor's
-#: caches. A million mouse hairs grow 2.2× faster in blocks of 64k than at once, byte for byte the
-#: same (``benchmarks/RESULTS.md``).
-GROW_BLOCK = 65_536
 
 
 def grow_chunk(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, start: int, stop: int) -> Coat:

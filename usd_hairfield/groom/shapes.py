@@ -251,6 +251,10 @@ class _Part:
 
 #: Least segments of a streamline: no longer than about a tenth of the hair (SPEC §9).
 LAID_SEGMENTS = 10
+#: Hairs grown at once within a chunk (``coat.grow_chunk``): their (hair, segment) temporaries stay
+#: in the processor's caches. A million mouse hairs grow 2.2× faster in blocks of 64k than at once,
+#: byte for byte the same (``benchmarks/RESULTS.md``).
+GROW_BLOCK = 65_536
 
 
 @dataclass(frozen=True, eq=False)
