@@ -21,3 +21,13 @@ def ragged_arange(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     run = np.repeat(np.arange(len(counts), dtype=np.int64), counts)
     offset = np.arange(len(run), dtype=np.int64) - np.repeat(np.cumsum(counts) - counts, counts)
     return run, offset
+
+
+def bounded_runs(counts: np.ndarray, most: int) -> list[np.ndarray]:
+    """Consecutive runs of the indices ``0 … k − 1`` whose ``counts`` (k,) add up to about ``most``
+    each: a run ends where the running sum passes a multiple of ``most``, so one holds at least one
+    index, and one index of more than ``most`` is a run of its own. Empty runs are left out."""
+    ends = np.cumsum(np.asarray(counts, dtype=np.int64))
+    total = int(ends[-1]) if len(ends) else 0
+    cuts = np.unique(np.searchsorted(ends, np.arange(most, total, most), side="right"))
+    return [run for run in np.split(np.arange(len(ends)), cuts) if len(run)]

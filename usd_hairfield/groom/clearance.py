@@ -25,7 +25,7 @@ import numpy as np
 from ..mesh.closest import closest_on_triangles
 from ..mesh.geometry import median_edge_length, normalize_rows, row_norms, triangle_normals
 from ..mesh.topology import TriMesh
-from ..ragged import ragged_arange
+from ..ragged import bounded_runs, ragged_arange
 
 #: Rounds of lift and turn back to the segment's length; a segment still low after them leaves its
 #: start along its end's nearest face's normal (every segment keeps its length).
@@ -102,13 +102,12 @@ class FaceGrid:
             far = row_norms(q - closest) * (1 + 1e-6) + 1e-12 > self.finer.cell
             rest = np.flatnonzero(~found | far)
             found[rest] = False
-        # Blocks of points whose candidate pairs stay bounded (each point's answer is its own).
-        count = np.cumsum(self._listed(q[rest])[1])
-        cuts = np.searchsorted(count, np.arange(PAIRS_PER_BLOCK, count[-1] if len(count) else 0, PAIRS_PER_BLOCK))
-        cuts = np.union1d(cuts, np.arange(POINTS_PER_BLOCK, len(rest), POINTS_PER_BLOCK))
-        for at in np.split(rest, cuts):
-            if len(at):
-                found[at], closest[at], normal[at] = self._nearest(q[at])
+        # Blocks of points whose candidate pairs stay bounded (each point's answer is its own): a
+        # point counts as at least a block's share of the pairs, so no block has more points either.
+        pairs = np.maximum(self._listed(q[rest])[1], PAIRS_PER_BLOCK // POINTS_PER_BLOCK)
+        for run in bounded_runs(pairs, PAIRS_PER_BLOCK):
+            at = rest[run]
+            found[at], closest[at], normal[at] = self._nearest(q[at])
         return found, closest, normal
 
     def _nearest(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -164,10 +163,7 @@ def _cell_lists(lo: np.ndarray, span: np.ndarray, shape: np.ndarray) -> tuple[np
     (triangle, cell) by mixed-radix counting within each box, :data:`ENTRIES_PER_BLOCK` at a time
     (counted first, then filled), and only the cells listing a triangle kept."""
     per = span.prod(axis=1)
-    ends = np.cumsum(per)
-    cuts = np.unique(np.searchsorted(ends, np.arange(ENTRIES_PER_BLOCK, ends[-1] if len(ends) else 0,
-                                                     ENTRIES_PER_BLOCK), side="right"))
-    blocks = [b for b in np.split(np.arange(len(per)), cuts) if len(b)]
+    blocks = bounded_runs(per, ENTRIES_PER_BLOCK)
 
     def cells(rows):
         tri, rank = ragged_arange(per[rows])

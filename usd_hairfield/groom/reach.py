@@ -29,6 +29,7 @@ import numpy as np
 
 from ..mesh.geometry import normalize_rows, row_norms, vertex_normals
 from ..mesh.topology import TriMesh
+from ..ragged import bounded_runs
 from .pairs import close_pairs
 
 #: Sectors of directions around a triangle's centre; a hair looks at the two nearest its direction.
@@ -189,8 +190,7 @@ def _pair_blocks(centre: np.ndarray, points: np.ndarray, radius: float) -> list[
         k = key(cell + offset)
         at = np.minimum(np.searchsorted(occupied, k), len(occupied) - 1)
         candidates += np.where(occupied[at] == k, count[at], 0)
-    cut = np.searchsorted(np.cumsum(candidates), np.arange(PAIRS_PER_BLOCK, candidates.sum(), PAIRS_PER_BLOCK))
-    return [rows for rows in np.split(np.arange(len(centre)), np.unique(cut)) if len(rows)]
+    return bounded_runs(candidates, PAIRS_PER_BLOCK)
 
 
 def _relief(centre: np.ndarray, normal: np.ndarray, first: np.ndarray, second: np.ndarray,
