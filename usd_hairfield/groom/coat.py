@@ -290,9 +290,9 @@ def grows_over_skin(mesh: TriMesh, plan: CoatPlan, table: TypeTable, lift: float
     pass checks (five typical edges of the mesh, :func:`.streamlines.checked_length`). Shorter coats
     keep the straight shapes drawn in their root's frame, only turned up where the root's face, or
     the face across a valley edge ahead, rises across them (:meth:`.streamlines.Skin.tilt`): on
-    the mouse at ``lengthScale`` 1 the walk moved
-    8 % of the hairs (median displacement 0) for a fifth more of the whole process's time, and the
-    clearance pass on every hair makes the process 7× as long (``benchmarks/RESULTS.md``).
+    the mouse at ``lengthScale`` 1 the walk moved 8 % of the hairs (median displacement 0) for a
+    fifth more of the whole process's time, and the clearance pass on every hair makes the process
+    7× as long (``benchmarks/RESULTS.md``).
     """
     if plan.request.gravity > 0:
         return True

@@ -111,28 +111,28 @@ class Skin:
         # the hair's lowest angle can need it (:attr:`lean`), and of those only the hairs whose
         # plane the face rises across (:func:`.reach.may_tilt`): the others skip the arctangents.
         at = np.flatnonzero(own[tri] + 1e-9 > lowest)
-        self._turn_up(tilt, at, tri[at], hair[at], lowest)
+        at, face = self._rising(at, tri[at], hair, lowest)
+        self._turn_up(tilt, at, face, hair[at], lowest)
         for corner in range(3):
             at = np.flatnonzero(valley[tri, corner] + 1e-9 > lowest)
-            face = walk.neighbour[tri[at], corner]
-            rises = self._rises(face, hair[at], lowest[at])
-            at, face = at[rises], face[rises]
+            at, face = self._rising(at, walk.neighbour[tri[at], corner], hair, lowest)
             # The face across that valley is ahead only of the hairs that leave their root's
             # triangle by that edge.
             leaves = walk.exit_corner(tri[at], self.barycentric[hair[at]], self.direction[hair[at]]) == corner
             self._turn_up(tilt, at[leaves], face[leaves], hair[at[leaves]], lowest)
         return tilt
 
-    def _rises(self, face: np.ndarray, hair: np.ndarray, lowest: np.ndarray) -> np.ndarray:
-        """(k,) bool: ``face`` (k,) may rise across the planes of roots ``hair`` (k,) enough to turn
-        them up (:func:`.reach.may_tilt`)."""
-        return may_tilt(skin_walk(self.mesh).face_normal[face], self.direction[hair], self.normal[hair], lowest)
+    def _rising(self, at: np.ndarray, face: np.ndarray, hair: np.ndarray, lowest: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """The rows ``at`` (k,) of hairs ``hair[at]`` whose ``face`` (k,) may rise across their
+        planes enough to turn them up (:func:`.reach.may_tilt`), and those faces."""
+        normal = skin_walk(self.mesh).face_normal[face]
+        rises = may_tilt(normal, self.direction[hair[at]], self.normal[hair[at]], lowest[at])
+        return at[rises], face[rises]
 
     def _turn_up(self, tilt: np.ndarray, at: np.ndarray, face: np.ndarray, hair: np.ndarray,
                  lowest: np.ndarray) -> None:
         """Raise ``tilt[at]`` to what clearing ``face`` asks of roots ``hair`` (one of each per row)."""
-        rises = np.flatnonzero(self._rises(face, hair, lowest[at]))
-        at, face, hair = at[rises], face[rises], hair[rises]
         turn = root_tilt(skin_walk(self.mesh).face_normal[face], self.direction[hair], self.normal[hair], lowest[at])
         tilt[at] = np.maximum(tilt[at], turn)
 
