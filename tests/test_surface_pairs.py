@@ -12,7 +12,7 @@ from scipy.spatial import cKDTree
 from meshes import folded_sheet, grid_plane, torus
 from usd_hairfield.groom import CoatRequest, roots
 from usd_hairfield.groom.density import density_field
-from usd_hairfield.groom.surface_pairs import TrianglePlanes, pairs_within_triangles
+from usd_hairfield.groom.surface_pairs import TrianglePlanes, largest_radius, pairs_within_triangles
 from usd_hairfield.mesh.topology import build_trimesh
 
 
@@ -59,7 +59,8 @@ def test_same_darts_across_folds_sharper_than_a_right_angle():
 def test_the_pairs_on_a_triangle_are_those_closer_than_their_mean_radius():
     mesh = torus(12, 6, 10.0, 3.5)
     tri, bary, pos, radius = candidates(mesh, 3000, 3, varying=True)
-    i, j = pairs_within_triangles(TrianglePlanes.of(mesh), tri, bary, radius)
+    planes = TrianglePlanes.of(mesh)
+    i, j = pairs_within_triangles(planes, tri, bary, radius, largest_radius(planes, tri, radius))
     found = {(min(a, b), max(a, b)) for a, b in zip(i.tolist(), j.tolist())}
     assert len(found) == len(i)                   # each pair once
     pairs = cKDTree(pos).query_pairs(radius.max(), output_type="ndarray")

@@ -24,7 +24,7 @@ from ..errors import ConstraintError
 from .density import DensityField
 from .pairs import close_pairs
 from .sampling import allocate, spread, uniform_barycentric
-from .surface_pairs import TrianglePlanes, near_edges, pairs_within_triangles
+from .surface_pairs import TrianglePlanes, largest_radius, near_edges, pairs_within_triangles
 
 #: White-noise candidates drawn per root. Measured on a plane (coefficient of variation of the
 #: nearest-neighbour distance; white noise gives 0.52), each with the largest radius factor that
@@ -302,8 +302,9 @@ class SkinPairs:
 
 def on_skin(mesh, planes: TrianglePlanes, tri, bary, radius) -> SkinPairs:
     """The :class:`SkinPairs` of candidates at ``(tri, bary)`` with conflict radii ``radius``."""
-    return SkinPairs(tri, near_edges(mesh, planes, tri, bary, radius),
-                     *pairs_within_triangles(planes, tri, bary, radius))
+    largest = largest_radius(planes, tri, radius)
+    return SkinPairs(tri, near_edges(mesh, planes, tri, bary, largest),
+                     *pairs_within_triangles(planes, tri, bary, radius, largest))
 
 
 def _skin_conflicts(pos, radius, n_fixed, skin: SkinPairs, threads: int):

@@ -1,10 +1,11 @@
 """Conflicting root candidates found on the skin's triangles instead of in space (numpy only).
 
 Two candidates on one triangle are compared on that triangle's own plane: its isometric 2D
-coordinates follow from the barycentric ones, and a grid of square cells as wide as the largest
-conflict radius of the triangle's candidates is laid over it, so that every pair closer than that
-lies in one cell or in two neighbouring ones. The grids of all triangles are numbered one after the
-other and counted with one ``bincount``: a neighbouring cell is an index offset, with no search.
+coordinates follow from the barycentric ones, and the triangle is cut into strips as high as the
+largest conflict radius of its candidates, so that every pair closer than that lies in one strip or
+in two neighbouring ones. The strips of all triangles are numbered one after the other and the
+candidates sorted by strip, then along it: a candidate's rivals are the next few in that order, and
+those from a radius behind it in the next strip, found with one binary search.
 
 Candidates on two different triangles can only be that close near the triangles' edges, where the
 skin bends by less than a right angle (then the point of the other triangle, seen from the first
@@ -76,26 +77,32 @@ class TrianglePlanes:
 _PLANES: "weakref.WeakKeyDictionary[TriMesh, TrianglePlanes]" = weakref.WeakKeyDictionary()
 
 
+def largest_radius(planes: TrianglePlanes, tri: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """(m,) the largest conflict ``radius`` of the candidates on each triangle (0 for none), given
+    their triangles ``tri`` (c,)."""
+    largest = np.zeros(len(planes.length))
+    np.maximum.at(largest, tri, radius)
+    return largest
+
+
 def pairs_within_triangles(planes: TrianglePlanes, tri: np.ndarray, bary: np.ndarray,
-                           radius: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                           radius: np.ndarray, largest: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Index pairs ``(i, j)`` of candidates on the same triangle closer than the mean of their
     radii, each pair once (measured on the triangle's plane).
 
     ``tri`` (c,), ``bary`` (c, 3) and ``radius`` (c,) are the candidates' triangles, barycentric
-    coordinates and conflict radii (scene units).
+    coordinates and conflict radii (scene units); ``largest`` their :func:`largest_radius`.
     """
     if len(tri) < 2:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
     # Each triangle is cut into strips as high as its largest radius, numbered one triangle after
     # the other; the candidates are sorted by strip, then along it.
-    width = np.zeros(len(planes.length))
-    np.maximum.at(width, tri, radius)
-    used = width > 0.0
-    strips = np.where(used, np.floor(planes.c_v / np.where(used, width, 1.0)).astype(np.int64) + 1, 0)
+    used = largest > 0.0
+    strips = np.where(used, np.floor(planes.c_v / np.where(used, largest, 1.0)).astype(np.int64) + 1, 0)
     first_strip = np.cumsum(strips) - strips
     low_u = np.minimum(0.0, planes.c_u)
     span = np.maximum(planes.length, planes.c_u) - low_u
-    reach, length = width[tri], span[tri]
+    reach, length = largest[tri], span[tri]
     u = bary[:, 1] * planes.length[tri] + bary[:, 2] * planes.c_u[tri] - low_u[tri]
     strip = first_strip[tri] + np.minimum((bary[:, 2] * planes.c_v[tri] / reach).astype(np.int64),
                                           strips[tri] - 1)
@@ -139,23 +146,22 @@ def pairs_within_triangles(planes: TrianglePlanes, tri: np.ndarray, bary: np.nda
 
 
 def near_edges(mesh: TriMesh, planes: TrianglePlanes, tri: np.ndarray, bary: np.ndarray,
-               radius: np.ndarray) -> np.ndarray:
+               largest: np.ndarray) -> np.ndarray:
     """(c,) bool: the candidates that may conflict with one on another triangle (the band).
 
     Those closer to their triangle's boundary than the largest radius of the candidates on the
-    triangles that share a corner with it (a conflict across an edge is shorter than the larger
-    radius of the two; beyond one ring of triangles the radii are assumed to vary no faster).
+    triangles that share a corner with it (``largest``: :func:`largest_radius`; a conflict across
+    an edge is shorter than the larger radius of the two; beyond one ring of triangles the radii
+    are assumed to vary no faster).
     """
-    cell = np.zeros(len(planes.length))
-    np.maximum.at(cell, tri, radius)
     corner = np.zeros(len(mesh.points))
-    np.maximum.at(corner, mesh.triangles.ravel(), np.repeat(cell, 3))
+    np.maximum.at(corner, mesh.triangles.ravel(), np.repeat(largest, 3))
     reach = corner[mesh.triangles].max(axis=1)
     distance = (bary * planes.height[tri]).min(axis=1)
     band = distance < reach[tri]
     # Triangles with points farther from their edges than that, at a corner where the skin folds
     # by more than a right angle: all their points.
-    deep = np.flatnonzero((planes.inradius > reach) & (cell > 0.0))
+    deep = np.flatnonzero((planes.inradius > reach) & (largest > 0.0))
     if len(deep):
         corners = np.unique(mesh.triangles[deep])
         folded = np.zeros(len(mesh.points), dtype=bool)
