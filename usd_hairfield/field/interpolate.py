@@ -123,8 +123,9 @@ class TangentField:
 
     def normals(self, mesh: TriMesh, triangle: np.ndarray, barycentric: np.ndarray) -> np.ndarray:
         """(h, 3) unit smooth normals at points ``barycentric`` (h, 3) of triangles ``triangle`` (h,)."""
-        corners = mesh.triangles[np.asarray(triangle, dtype=np.int64)]
-        blend = np.einsum("hk,hki->hi", barycentric, self.vertex_normals[corners])
+        # Rows are gathered by np.take: several times faster than fancy indexing, the same values.
+        corners = np.take(mesh.triangles, np.asarray(triangle, dtype=np.int64), axis=0)
+        blend = np.einsum("hk,hki->hi", barycentric, np.take(self.vertex_normals, corners, axis=0))
         # Opposite normals at the corners (a fold) can cancel: the face's own normal is then the skin's.
         folded = ~(geometry.row_norms(blend) > 1e-6)
         if folded.any():
@@ -152,12 +153,12 @@ class TangentField:
             normals = self.normals(mesh, triangle, barycentric)
         elif np.shape(normals) != barycentric.shape:
             raise InputError(f"{len(barycentric)} points but normals of shape {np.shape(normals)}")
-        corner_index = mesh.triangles[triangle]                          # (h, 3)
+        corner_index = np.take(mesh.triangles, triangle, axis=0)         # (h, 3)
         # The longest corner vector per triangle, then gathered: cheaper than per point's corners.
         longest = geometry.row_norms(self.vertex_vectors)[mesh.triangles].max(axis=1, initial=0.0)
         tiny = VANISHING_FRACTION * longest[triangle]
-        vectors = geometry.project_to_tangent(np.einsum("hk,hki->hi", barycentric, self.vertex_vectors[corner_index]),
-                           normals)
+        vectors = geometry.project_to_tangent(
+            np.einsum("hk,hki->hi", barycentric, np.take(self.vertex_vectors, corner_index, axis=0)), normals)
         vanished = geometry.row_norms(vectors) <= tiny
         idle = np.isin(mesh.triangle_component[triangle], self.unconstrained_components)
         vanished &= ~idle

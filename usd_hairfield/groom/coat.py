@@ -255,18 +255,20 @@ def grow_chunk(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, start:
 def grow_hairs(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, index: np.ndarray) -> Coat:
     """The curves of the plan's hairs ``index`` ((h,) int64, ascending), each as in any chunk."""
     request = plan.request
-    tri = plan.root_triangle[index]
-    bary = plan.root_barycentric[index]
-    root = np.einsum("ij,ijk->ik", bary, mesh.points[mesh.triangles[tri]])
+    # Rows are gathered by np.take: several times faster than fancy indexing, the same values.
+    tri = np.take(plan.root_triangle, index)
+    bary = np.take(plan.root_barycentric, index, axis=0)
+    corners = np.take(mesh.triangles, tri, axis=0)
+    root = np.einsum("ij,ijk->ik", bary, np.take(mesh.points, corners, axis=0))
     if request.method == "wind":
-        normal = normalize_rows(np.einsum("ij,ijk->ik", bary, plan.smooth_normals[mesh.triangles[tri]]))
+        normal = normalize_rows(np.einsum("ij,ijk->ik", bary, np.take(plan.smooth_normals, corners, axis=0)))
         wanted = np.broadcast_to(np.asarray(request.wind_direction, dtype=np.float64), normal.shape)
         direction = tangent_directions(wanted, normal)
     else:
         # The field's directions are unit and tangent already: no second projection.
         normal = np.asarray(field.normals(mesh, tri, bary), dtype=np.float64)
         direction = np.asarray(field.directions(mesh, tri, bary, normals=normal), dtype=np.float64)
-    type_id = plan.type_id[index]
+    type_id = np.take(plan.type_id, index)
     table = TypeTable.of(plan.types, request.mm_per_unit, request.length_scale,
                          one_size=request.method == "field" and request.root_pattern == tokens.ROOT_PATTERN_FOLLICLES)
     lift = np.radians(request.lift_angle)
@@ -279,7 +281,7 @@ def grow_hairs(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, index:
                 type_names=plan.type_names,
                 type_colors=np.array([t.color for t in plan.types], dtype=np.float32),
                 root_triangle=tri, root_barycentric=bary,
-                root_direction=direction.astype(np.float32), region_id=plan.region_id[index],
+                root_direction=direction.astype(np.float32), region_id=np.take(plan.region_id, index),
                 region_names=plan.region_names)
 
 
