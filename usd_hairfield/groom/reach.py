@@ -239,28 +239,32 @@ def _cubes(points: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
     return first, owner.reshape(-1)
 
 
-def root_tilt(face_normal: np.ndarray, direction: np.ndarray, normal: np.ndarray,
-              lowest: np.ndarray) -> np.ndarray:
+def face_slope(face_normal: np.ndarray, direction: np.ndarray, normal: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """(h,), (h,): how a face of normal ``face_normal`` (h, 3) lies across hairs' planes, as the
+    cosines ``ahead`` (direction·N) and ``up`` (normal·N) of the hairs' unit ``direction`` and
+    smooth ``normal`` (h, 3) with it; :func:`may_tilt` and :func:`root_tilt` read them."""
+    return (np.einsum("ij,ij->i", direction, face_normal), np.einsum("ij,ij->i", normal, face_normal))
+
+
+def root_tilt(ahead: np.ndarray, up: np.ndarray, lowest: np.ndarray) -> np.ndarray:
     """(h,) radians to turn hairs up so their lowest line clears their root's face (0 for most).
 
-    A hair's plane holds its smooth ``normal`` and its ``direction``; the root's face, tilted against
-    the smooth tangent plane, rises across that plane by ``−atan2(direction·N, normal·N)``. A hair
-    whose ``lowest`` elevation (radians) is less than that, plus up to :data:`FACE_CLEARANCE`, is
-    turned up by the difference.
+    A hair's plane holds its smooth normal and its direction; the root's face (N), tilted against
+    the smooth tangent plane, rises across that plane by ``−atan2(direction·N, normal·N)``, from
+    :func:`face_slope`'s ``ahead`` and ``up`` (h,). A hair whose ``lowest`` elevation (radians) is
+    less than that, plus up to :data:`FACE_CLEARANCE`, is turned up by the difference.
     """
-    rise = -np.arctan2(np.einsum("ij,ij->i", direction, face_normal),
-                       np.einsum("ij,ij->i", normal, face_normal))
+    rise = -np.arctan2(ahead, up)
     # The clearance grows with the rise from 0: a flat face (a plane) leaves every hair as drawn.
     return np.maximum(rise + np.clip(rise, 0.0, FACE_CLEARANCE) - lowest, 0.0)
 
 
-def may_tilt(face_normal: np.ndarray, direction: np.ndarray, normal: np.ndarray,
-             lowest: np.ndarray) -> np.ndarray:
-    """(h,) bool: the hairs :func:`root_tilt` may turn up (every one it does), from two dot
-    products and no arctangent: the face rises across a hair's plane by more than the least rise
-    that turns it (half its lowest elevation, or that less the clearance)."""
-    ahead = np.einsum("ij,ij->i", direction, face_normal)
-    up = np.einsum("ij,ij->i", normal, face_normal)
+def may_tilt(ahead: np.ndarray, up: np.ndarray, lowest: np.ndarray) -> np.ndarray:
+    """(h,) bool: the hairs :func:`root_tilt` may turn up (every one it does), from
+    :func:`face_slope`'s ``ahead`` and ``up`` (h,) and no arctangent: the face rises across a hair's
+    plane by more than the least rise that turns it (half its lowest elevation, or that less the
+    clearance)."""
     least = np.where(lowest <= 2.0 * FACE_CLEARANCE, 0.5 * lowest, lowest - FACE_CLEARANCE)
     return (up <= 0.0) | (-ahead > up * np.tan(least) - 1e-9)
 

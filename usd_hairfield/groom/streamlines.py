@@ -29,7 +29,7 @@ import numpy as np
 from ..mesh.geometry import median_edge_length, normalize_rows, project_to_tangent, row_norms
 from ..mesh.topology import TriMesh
 from .clearance import FaceGrid, keep_outside, keep_runs_outside
-from .reach import ReachTable, may_tilt, root_tilt
+from .reach import ReachTable, face_slope, may_tilt, root_tilt
 from .skin import clamp_weights, skin_walk
 
 #: A field that turns by more than this within the tangent plane over one step (cosine below) has
@@ -105,35 +105,40 @@ class Skin:
         tilt = np.zeros(len(lowest))
         tri = self.triangle[rows]
         hair = np.arange(len(self.triangle))[rows]
-        walk = skin_walk(self.mesh)
+        neighbour = skin_walk(self.mesh).neighbour
         own, valley = self.lean
         # Only a root whose face (or valley neighbour) leans away from its corners' normals by about
         # the hair's lowest angle can need it (:attr:`lean`), and of those only the hairs whose
         # plane the face rises across (:func:`.reach.may_tilt`): the others skip the arctangents.
-        at = np.flatnonzero(own[tri] + 1e-9 > lowest)
-        at, face = self._rising(at, tri[at], hair, lowest)
-        self._turn_up(tilt, at, face, hair[at], lowest)
+        at = np.flatnonzero(np.take(own, tri) + 1e-9 > lowest)
+        self._turn_up(tilt, at, np.take(tri, at), hair, lowest)
         for corner in range(3):
-            at = np.flatnonzero(valley[tri, corner] + 1e-9 > lowest)
-            at, face = self._rising(at, walk.neighbour[tri[at], corner], hair, lowest)
-            # The face across that valley is ahead only of the hairs that leave their root's
-            # triangle by that edge.
-            leaves = walk.exit_corner(tri[at], self.barycentric[hair[at]], self.direction[hair[at]]) == corner
-            self._turn_up(tilt, at[leaves], face[leaves], hair[at[leaves]], lowest)
+            at = np.flatnonzero(np.take(valley[:, corner], tri) + 1e-9 > lowest)
+            self._turn_up(tilt, at, np.take(neighbour[:, corner], np.take(tri, at)), hair, lowest,
+                          leaving=corner)
         return tilt
 
-    def _rising(self, at: np.ndarray, face: np.ndarray, hair: np.ndarray, lowest: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray]:
-        """The rows ``at`` (k,) of hairs ``hair[at]`` whose ``face`` (k,) may rise across their
-        planes enough to turn them up (:func:`.reach.may_tilt`), and those faces."""
-        normal = skin_walk(self.mesh).face_normal[face]
-        rises = may_tilt(normal, self.direction[hair[at]], self.normal[hair[at]], lowest[at])
-        return at[rises], face[rises]
-
     def _turn_up(self, tilt: np.ndarray, at: np.ndarray, face: np.ndarray, hair: np.ndarray,
-                 lowest: np.ndarray) -> None:
-        """Raise ``tilt[at]`` to what clearing ``face`` asks of roots ``hair`` (one of each per row)."""
-        turn = root_tilt(skin_walk(self.mesh).face_normal[face], self.direction[hair], self.normal[hair], lowest[at])
+                 lowest: np.ndarray, leaving: int | None = None) -> None:
+        """Raise ``tilt[at]`` (rows ``at`` (k,) of hairs ``hair``) to what clearing ``face`` (k,) asks
+        of those whose planes it may rise across enough to turn them up (:func:`.reach.may_tilt`);
+        with ``leaving``, of those only the hairs that leave their root's triangle by the edge
+        opposite that corner (the face across it is ahead of them alone)."""
+        walk = skin_walk(self.mesh)
+        # Rows are gathered by np.take: several times faster than fancy indexing, the same values.
+        roots = np.take(hair, at)
+        direction = np.take(self.direction, roots, axis=0)
+        ahead, up = face_slope(np.take(walk.face_normal, face, axis=0), direction,
+                               np.take(self.normal, roots, axis=0))
+        low = np.take(lowest, at)
+        rises = np.flatnonzero(may_tilt(ahead, up, low))
+        if leaving is not None:
+            roots, direction = np.take(roots, rises), np.take(direction, rises, axis=0)
+            leaves = walk.exit_corner(np.take(self.triangle, roots), np.take(self.barycentric, roots, axis=0),
+                                      direction) == leaving
+            rises = rises[leaves]
+        at = np.take(at, rises)
+        turn = root_tilt(np.take(ahead, rises), np.take(up, rises), np.take(low, rises))
         tilt[at] = np.maximum(tilt[at], turn)
 
     def lay(self, rows: np.ndarray, seg_length: np.ndarray, elevation: np.ndarray,
