@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..ragged import ragged_arange
 from .presets import HairType
 
 if TYPE_CHECKING:
@@ -171,10 +172,12 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
     drawn = np.flatnonzero(~laid) if laid.any() else slice(None)
     lowest = lift - np.minimum(table.droop[type_id], lift)
     tilt = skin.tilt(lowest[drawn], drawn) if skin is not None else None
-    # Two groups, each on its own (hair, segment) grid: the streamlines' longer rows do not widen
-    # the grid of the others, and a hair's bytes do not depend on its group's widest row.
-    # float32 at once, the drawn points' precision: the group's copies hold half the memory.
-    root32, direction32, normal32 = (np.asarray(a[drawn], dtype=np.float32) for a in (root, direction, normal))
+    # Two groups, each on its own (segment, hair) grid: the streamlines' longer columns do not
+    # lengthen the grid of the others, and a hair's bytes do not depend on its group's longest hair.
+    # float32 at once, the drawn points' precision, one contiguous row per coordinate: the group's
+    # copies hold half the memory and broadcast along the grids' rows.
+    root32, direction32, normal32 = (np.ascontiguousarray(a[drawn].T, dtype=np.float32)
+                                     for a in (root, direction, normal))
     _drawn(root32, direction32, normal32, type_id[drawn], hair[drawn], salt, table,
            lift, length[drawn], diameter[drawn], pieces[drawn], tilt, out.part(drawn))
     if skin is not None:
@@ -192,14 +195,13 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
         # — a hair just past that length keeps its look, a hair five times as long lies along the
         # body. The bends keep their angle on top.
         settle = lowest[rows] * np.clip(1.0 - skin.free(rows) / length[rows], 0.0, 1.0)
-        np.subtract(grid.elevation, grid.along[:, :-1] * settle[:, None].astype(np.float32),
-                    out=grid.elevation)
-        lines = skin.lay(rows, grid.seg_length, grid.elevation, grid.along, 0.5 * diameter[rows],
+        np.subtract(grid.elevation, grid.along[:-1] * settle.astype(np.float32), out=grid.elevation)
+        lines = skin.lay(rows, grid.seg_length.T, grid.elevation.T, grid.along.T, 0.5 * diameter[rows],
                          length[rows] > skin.checked_length)
         part = out.part(rows)
         for axis in range(3):
-            part.put_points(axis, lines[:, :, axis], grid.keep)
-        part.put_widths(_widths(grid.along, diameter[rows], type_id[rows], table), grid.keep)
+            part.put_points(axis, lines[:, :, axis].T)
+        part.put_widths(_widths(grid.along, diameter[rows], type_id[rows], table))
     return out.points, counts, out.widths
 
 
@@ -215,38 +217,34 @@ class Curves:
     filled group by group (:meth:`part`)."""
 
     def __init__(self, counts: np.ndarray):
+        self.counts = counts
         self.start = np.cumsum(counts, dtype=np.int64) - counts
         self.points = np.empty((int(counts.sum()), 3), dtype=np.float32)
         self.widths = np.empty(len(self.points), dtype=np.float32)
 
     def part(self, rows) -> "_Part":
         """The output of hairs ``rows`` ((k,) ascending, or ``slice(None)`` for all)."""
-        return _Part(self, None if isinstance(rows, slice) else self.start[rows])
+        return _Part(self, rows)
 
 
 class _Part:
-    """Where the kept points of a group's (hair, point) grid go: ``start`` (k,) the first point of
-    each of its hairs in the output, None when the group is every hair (its points are the output's)."""
+    """Where the points of a group's (point, hair) grid go, hair after hair: ``source`` the flat
+    index in the grid of every point the group outputs, ``at`` where they go in the output (a slice
+    when the group is every hair: its points are the output's)."""
 
-    def __init__(self, curves: Curves, start: np.ndarray | None):
-        self.curves, self.start, self.at = curves, start, None
+    def __init__(self, curves: Curves, rows):
+        self.curves = curves
+        counts = curves.counts[rows]
+        hair, point = ragged_arange(counts)
+        self.source = point * len(counts) + hair
+        self.at = slice(None) if isinstance(rows, slice) else curves.start[rows][hair] + point
 
-    def _at(self, keep: np.ndarray):
-        if self.start is None:
-            return slice(None)
-        if self.at is None:               # the same for every coordinate and the widths
-            width = len(keep) // max(len(self.start), 1)
-            # int32 where the output allows: this index is as long as the group's points.
-            kind = np.int32 if len(self.curves.widths) < 2**31 else np.int64
-            self.at = (self.start[:, None].astype(kind) + np.arange(width, dtype=kind)).ravel()[keep]
-        return self.at
+    def put_points(self, axis: int, grid: np.ndarray) -> None:
+        """Coordinate ``axis`` of the (points, k) grid's points."""
+        self.curves.points[self.at, axis] = np.take(grid.ravel(), self.source)
 
-    def put_points(self, axis: int, grid: np.ndarray, keep: np.ndarray) -> None:
-        """Coordinate ``axis`` of the grid's (k, points) kept points."""
-        self.curves.points[self._at(keep), axis] = grid.ravel()[keep]
-
-    def put_widths(self, grid: np.ndarray, keep: np.ndarray) -> None:
-        self.curves.widths[self._at(keep)] = grid.ravel()[keep]
+    def put_widths(self, grid: np.ndarray) -> None:
+        self.curves.widths[self.at] = np.take(grid.ravel(), self.source)
 
 
 #: Least segments of a streamline: no longer than about a tenth of the hair (SPEC §9).
@@ -259,16 +257,14 @@ GROW_BLOCK = 65_536
 
 @dataclass(frozen=True, eq=False)
 class _Grid:
-    """Hairs' segments on a (hair, segment) grid, float32: ``seg_length`` (scene units, 0 past a
-    hair's end), ``elevation`` (radians over the tangent plane), ``along`` (h, segments + 1) the
-    fraction of the length travelled at every point; ``counts`` (h,) int32 points per hair and
-    ``keep`` the flat mask of the grid's points that are points of hairs."""
+    """Hairs' segments on a (segment, hair) grid, float32: ``seg_length`` (scene units, 0 past a
+    hair's end), ``elevation`` (radians over the tangent plane), ``along`` (segments + 1, h) the
+    fraction of the length travelled at every point. A row holds one segment (or point) of every
+    hair: the per-hair numbers broadcast along it, and its operations run over the whole block."""
 
     seg_length: np.ndarray
     elevation: np.ndarray
     along: np.ndarray
-    counts: np.ndarray
-    keep: np.ndarray
 
 
 def _segments(type_id, hair, salt, table, lift, length, pieces, least=MIN_SEGMENTS) -> _Grid:
@@ -279,69 +275,77 @@ def _segments(type_id, hair, salt, table, lift, length, pieces, least=MIN_SEGMEN
     bend = np.minimum(table.bend_angle[type_id], np.pi - lift)
     droop = np.minimum(table.droop[type_id], lift)
 
-    # (hair, segment) grids in float32, the output's precision: offsets of a few mm lose nothing
-    # the output keeps. Sums run along each row, so a hair's bytes do not depend on its chunk.
-    j = np.arange(segments.max(initial=0), dtype=np.int32)
-    valid = j < segments[:, None]
-    piece = j // per_piece[:, None].astype(np.int32)          # int32 divides twice as fast
-    weight = hair_uniforms(salt, hair[:, None], 16 + piece, np.float32)
+    # (segment, hair) grids in float32, the output's precision: offsets of a few mm lose nothing
+    # the output keeps. Sums run down each column, so a hair's bytes do not depend on its chunk.
+    j = np.arange(segments.max(initial=0), dtype=np.int32)[:, None]
+    valid = j < segments
+    piece = j // per_piece.astype(np.int32)          # int32 divides twice as fast
+    weight = hair_uniforms(salt, hair, 16 + piece, np.float32)
     weight *= np.float32(2.0 * PIECE_JITTER)
     weight += np.float32(1.0 - PIECE_JITTER)
     weight *= valid
-    weight /= per_piece[:, None].astype(np.float32)
-    # The running sum's last column is the whole weight (padding adds exact zeros, whatever the
-    # chunk's widest hair), so the fractions of the length come from one sequential sum per hair.
-    reach = np.cumsum(weight, axis=1)
-    inv_total = np.float32(1.0) / reach[:, -1:]
-    along = np.zeros((h, j.size + 1), dtype=np.float32)      # fraction travelled at every point
-    np.multiply(reach, inv_total, out=along[:, 1:])
-    seg_length = weight * (length[:, None] * inv_total).astype(np.float32)
+    weight /= per_piece.astype(np.float32)
+    # The running sum's last row is the whole weight (padding adds exact zeros, whatever the
+    # chunk's longest hair), so the fractions of the length come from one sequential sum per hair.
+    reach = running_sum(weight, np.empty_like(weight))
+    inv_total = np.float32(1.0) / reach[-1:]
+    along = np.empty((len(j) + 1, h), dtype=np.float32)     # fraction travelled at every point
+    along[0] = 0.0
+    np.multiply(reach, inv_total, out=along[1:])
+    seg_length = weight * (length * inv_total).astype(np.float32)
     # Elevation of every segment; the first one's is exactly the lift (its start fraction is 0).
-    elevation = np.where((piece & 1).astype(bool), (lift + bend)[:, None].astype(np.float32),
-                         np.float32(lift))
+    elevation = np.where((piece & 1).astype(bool), (lift + bend).astype(np.float32), np.float32(lift))
     reach -= weight
     reach *= inv_total
-    reach *= droop[:, None].astype(np.float32)
+    reach *= droop.astype(np.float32)
     elevation -= reach
-    counts = (segments + 1).astype(np.int32)
-    keep = (np.arange(j.size + 1) < counts[:, None]).ravel()
-    return _Grid(seg_length, elevation, along, counts, keep)
+    return _Grid(seg_length, elevation, along)
+
+
+def running_sum(steps: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``out`` (S, h) filled with the running sums of ``steps`` (S, h) down its columns, in order:
+    ``np.cumsum(steps, axis=0)`` to the bit, one row (a step of every hair) at a time — numpy's
+    cumulative sum along the short axis of a grid costs ten times as much."""
+    out[:1] = steps[:1]
+    for row in range(1, len(steps)):
+        np.add(out[row - 1], steps[row], out=out[row])
+    return out
 
 
 def _drawn(root, direction, normal, type_id, hair, salt, table, lift, length, diameter, pieces, tilt,
            part: "_Part") -> None:
-    """Hairs drawn in their root's frame, written into ``part``; ``tilt`` (h,) radians added to the
+    """Hairs drawn in their root's frame, written into ``part``; ``root``, ``direction`` and
+    ``normal`` (3, h) float32, one row per coordinate; ``tilt`` (h,) radians added to the
     elevations of a hair (None or 0: as drawn)."""
     grid = _segments(type_id, hair, salt, table, lift, length, pieces)
     elevation = grid.elevation
     if tilt is not None:
         turned = np.flatnonzero(tilt > 0.0)
-        elevation[turned] += tilt[turned, None].astype(np.float32)
+        elevation[:, turned] += tilt[turned].astype(np.float32)
 
     # Offsets along the field direction and along the normal at every point, 0 at the root.
-    h, n_points = grid.along.shape
-    ahead = np.zeros((h, n_points), dtype=np.float32)
-    up = np.zeros((h, n_points), dtype=np.float32)
-    np.cumsum(grid.seg_length * np.cos(elevation), axis=1, out=ahead[:, 1:])
-    np.cumsum(grid.seg_length * np.sin(elevation), axis=1, out=up[:, 1:])
+    n_points, h = grid.along.shape
+    ahead = np.empty((n_points, h), dtype=np.float32)
+    up = np.empty((n_points, h), dtype=np.float32)
+    ahead[0] = up[0] = 0.0
+    running_sum(grid.seg_length * np.cos(elevation), ahead[1:])
+    running_sum(grid.seg_length * np.sin(elevation), up[1:])
 
-    # Points one coordinate at a time on the (hair, point) grid, packed once by a flat mask:
-    # (h, points, 3) temporaries broadcast over rows of 3 and cost several times more.
-    root32, direction32, normal32 = (np.asarray(a, dtype=np.float32) for a in (root, direction, normal))
+    # Points one coordinate at a time on the (point, hair) grid, then gathered hair after hair.
     for axis in range(3):
-        coordinate = ahead * direction32[:, axis, None]
-        coordinate += up * normal32[:, axis, None]
-        coordinate += root32[:, axis, None]             # + 0 at the root: exactly the root
-        part.put_points(axis, coordinate, grid.keep)
+        coordinate = ahead * direction[axis]
+        coordinate += up * normal[axis]
+        coordinate += root[axis]             # + 0 at the root: exactly the root
+        part.put_points(axis, coordinate)
     del ahead, up, coordinate, elevation           # before the widths' temporaries
-    part.put_widths(_widths(grid.along, diameter, type_id, table), grid.keep)
+    part.put_widths(_widths(grid.along, diameter, type_id, table))
 
 
 def _widths(along, diameter, type_id, table) -> np.ndarray:
-    """The fractions travelled become the widths in place: d (1 − (1 − tip_taper) · along²), floored."""
+    """The fractions travelled (points, h) become the widths in place: d (1 − (1 − tip_taper) ·
+    along²), floored."""
     along *= along
-    along *= -(1.0 - table.tip_taper[type_id])[:, None].astype(np.float32)
+    along *= -(1.0 - table.tip_taper[type_id]).astype(np.float32)
     along += np.float32(1.0)
-    along *= diameter[:, None].astype(np.float32)
-    return np.maximum(along, np.minimum(diameter, table.min_width).astype(np.float32)[:, None],
-                      out=along)
+    along *= diameter.astype(np.float32)
+    return np.maximum(along, np.minimum(diameter, table.min_width).astype(np.float32), out=along)
