@@ -18,7 +18,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..ragged import ragged_arange
 from .presets import HairType
 
 if TYPE_CHECKING:
@@ -97,9 +96,11 @@ def hair_uniforms(salt: int, hair: np.ndarray, stream: np.ndarray | int, dtype=n
     ``dtype=np.float32`` keeps the hash's top 24 bits instead of 53: the same number rounded down
     to float32, at half the memory traffic.
     """
-    z = np.asarray((np.asarray(hair, dtype=np.uint64) * np.uint64(64)
-                    + np.asarray(stream, dtype=np.uint64)) ^ np.uint64(salt))
-    # In place, with one scratch array: these run on (hair, segment) grids.
+    # The key made in one array of the broadcast shape: converting a grid of streams to uint64
+    # first, then adding and xoring into new arrays, cost as much as the hash itself.
+    z = np.add(np.asarray(hair, dtype=np.uint64) * np.uint64(64), stream, dtype=np.uint64, casting="unsafe")
+    z ^= np.uint64(salt)
+    # In place, with one scratch array: these run on (segment, hair) grids.
     z += np.uint64(0x9E3779B97F4A7C15)
     scratch = np.right_shift(z, np.uint64(30), out=np.empty_like(z))
     z ^= scratch
@@ -235,9 +236,11 @@ class _Part:
     def __init__(self, curves: Curves, rows):
         self.curves = curves
         counts = curves.counts[rows]
-        hair, point = ragged_arange(counts)
-        self.source = point * len(counts) + hair
-        self.at = slice(None) if isinstance(rows, slice) else curves.start[rows][hair] + point
+        point = np.arange(counts.max(initial=0))[:, None]
+        # The grid's (point, hair) mask read through its transpose: hair after hair.
+        kept = (point < counts).T
+        self.source = np.arange(kept.size).reshape(kept.T.shape).T[kept]
+        self.at = slice(None) if isinstance(rows, slice) else (curves.start[rows] + point).T[kept]
 
     def put_points(self, axis: int, grid: np.ndarray) -> None:
         """Coordinate ``axis`` of the (points, k) grid's points."""
@@ -292,14 +295,14 @@ def _segments(type_id, hair, salt, table, lift, length, pieces, least=MIN_SEGMEN
     along = np.empty((len(j) + 1, h), dtype=np.float32)     # fraction travelled at every point
     along[0] = 0.0
     np.multiply(reach, inv_total, out=along[1:])
-    seg_length = weight * (length * inv_total).astype(np.float32)
     # Elevation of every segment; the first one's is exactly the lift (its start fraction is 0).
     elevation = np.where((piece & 1).astype(bool), (lift + bend).astype(np.float32), np.float32(lift))
     reach -= weight
     reach *= inv_total
     reach *= droop.astype(np.float32)
     elevation -= reach
-    return _Grid(seg_length, elevation, along)
+    weight *= (length * inv_total).astype(np.float32)          # the segments' lengths
+    return _Grid(weight, elevation, along)
 
 
 def running_sum(steps: np.ndarray, out: np.ndarray) -> np.ndarray:
@@ -328,16 +331,22 @@ def _drawn(root, direction, normal, type_id, hair, salt, table, lift, length, di
     ahead = np.empty((n_points, h), dtype=np.float32)
     up = np.empty((n_points, h), dtype=np.float32)
     ahead[0] = up[0] = 0.0
-    running_sum(grid.seg_length * np.cos(elevation), ahead[1:])
-    running_sum(grid.seg_length * np.sin(elevation), up[1:])
+    step = np.cos(elevation)
+    step *= grid.seg_length
+    running_sum(step, ahead[1:])
+    np.sin(elevation, out=step)
+    step *= grid.seg_length
+    running_sum(step, up[1:])
+    del step, elevation
 
     # Points one coordinate at a time on the (point, hair) grid, then gathered hair after hair.
+    coordinate, rise = np.empty_like(ahead), np.empty_like(up)
     for axis in range(3):
-        coordinate = ahead * direction[axis]
-        coordinate += up * normal[axis]
+        np.multiply(ahead, direction[axis], out=coordinate)
+        coordinate += np.multiply(up, normal[axis], out=rise)
         coordinate += root[axis]             # + 0 at the root: exactly the root
         part.put_points(axis, coordinate)
-    del ahead, up, coordinate, elevation           # before the widths' temporaries
+    del ahead, up, coordinate, rise           # before the widths' temporaries
     part.put_widths(_widths(grid.along, diameter, type_id, table))
 
 
