@@ -114,7 +114,13 @@ def row_norms(vectors: np.ndarray) -> np.ndarray:
 
 def project_to_tangent(vectors: np.ndarray, normals: np.ndarray) -> np.ndarray:
     """(h, 3) ``vectors`` with their component along the unit ``normals`` (h, 3) removed."""
-    return vectors - np.einsum("hi,hi->h", vectors, normals)[:, None] * normals
+    along = np.einsum("hi,hi->h", vectors, normals)
+    # Column by column into one array: an (h, 1) × (h, 3) product runs over rows of 3 and costs
+    # three times as much.
+    out = np.empty(normals.shape, dtype=np.result_type(vectors, normals, along))
+    for axis in range(normals.shape[-1]):
+        np.multiply(along, normals[:, axis], out=out[:, axis])
+    return np.subtract(vectors, out, out=out)
 
 
 def normalize_rows(vectors: np.ndarray, fallback=(0.0, 0.0, 1.0), tiny: float = 0.0) -> np.ndarray:
