@@ -17,7 +17,7 @@ grown as streamlines ``P`` ≈ 11.7):
   blocks' pieces and the joined arrays, and the uniform primvars being built), fitted to measured
   peaks;
 * the growth's temporaries of the blocks grown at once (:data:`BLOCKS_AT_ONCE` blocks of
-  :data:`GROW_BLOCK` hairs): the (hair, segment) grids and the streamlines' walk over the skin,
+  :data:`GROW_BLOCK` hairs): the (segment, hair) grids and the streamlines' walk over the skin,
   :data:`BLOCK_BYTES_PER_SEGMENT` a segment;
 * when any hair is a streamline, each block's clearance queries: up to
   :data:`.clearance.PAIRS_PER_BLOCK` (point, face) pairs at :data:`PAIR_BYTES` a pair.

@@ -254,7 +254,7 @@ class _Part:
 
 #: Least segments of a streamline: no longer than about a tenth of the hair (SPEC §9).
 LAID_SEGMENTS = 10
-#: Hairs grown at once within a chunk (``coat.grow_chunk``): their (hair, segment) temporaries stay
+#: Hairs grown at once within a chunk (``coat.grow_chunk``): their (segment, hair) temporaries stay
 #: in the processor's caches. A million mouse hairs grow 2.2× faster in blocks of 64k than at once,
 #: byte for byte the same (``benchmarks/RESULTS.md``).
 GROW_BLOCK = 65_536
@@ -262,8 +262,8 @@ GROW_BLOCK = 65_536
 
 @dataclass(frozen=True, eq=False)
 class _Grid:
-    """Hairs' segments on a (segment, hair) grid, float32: ``seg_length`` (scene units, 0 past a
-    hair's end), ``elevation`` (radians over the tangent plane), ``along`` (segments + 1, h) the
+    """Hairs' segments on a (segment, hair) grid, float32: ``seg_length`` (S, h) scene units (0 past
+    a hair's end), ``elevation`` (S, h) radians over the tangent plane, ``along`` (S + 1, h) the
     fraction of the length travelled at every point. A row holds one segment (or point) of every
     hair: the per-hair numbers broadcast along it, and its operations run over the whole block."""
 
