@@ -96,9 +96,11 @@ def hair_uniforms(salt: int, hair: np.ndarray, stream: np.ndarray | int, dtype=n
     ``dtype=np.float32`` keeps the hash's top 24 bits instead of 53: the same number rounded down
     to float32, at half the memory traffic.
     """
-    z = np.asarray((np.asarray(hair, dtype=np.uint64) * np.uint64(64)
-                    + np.asarray(stream, dtype=np.uint64)) ^ np.uint64(salt))
-    # In place, with one scratch array: these run on (hair, segment) grids.
+    # The key made in one array of the broadcast shape: converting a grid of streams to uint64
+    # first, then adding and xoring into new arrays, cost as much as the hash itself.
+    z = np.add(np.asarray(hair, dtype=np.uint64) * np.uint64(64), stream, dtype=np.uint64, casting="unsafe")
+    z ^= np.uint64(salt)
+    # In place, with one scratch array: these run on (segment, hair) grids.
     z += np.uint64(0x9E3779B97F4A7C15)
     scratch = np.right_shift(z, np.uint64(30), out=np.empty_like(z))
     z ^= scratch
@@ -157,6 +159,8 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
     counts : (h,) int32 points per hair.
     widths : (P,) float32 diameters in scene units, tapering from root to tip.
     """
+    # The type table is read a dozen times per hair: intp indices gather three times as fast.
+    type_id = np.asarray(type_id, dtype=np.intp)
     length = _size(table.length_mean[type_id], table.length_std_dev[type_id], salt, hair, 0)
     diameter = _size(table.diameter_mean[type_id], table.diameter_std_dev[type_id], salt, hair,
                      0 if table.one_size else 2)
@@ -171,10 +175,12 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
     drawn = np.flatnonzero(~laid) if laid.any() else slice(None)
     lowest = lift - np.minimum(table.droop[type_id], lift)
     tilt = skin.tilt(lowest[drawn], drawn) if skin is not None else None
-    # Two groups, each on its own (hair, segment) grid: the streamlines' longer rows do not widen
-    # the grid of the others, and a hair's bytes do not depend on its group's widest row.
-    # float32 at once, the drawn points' precision: the group's copies hold half the memory.
-    root32, direction32, normal32 = (np.asarray(a[drawn], dtype=np.float32) for a in (root, direction, normal))
+    # Two groups, each on its own (segment, hair) grid: the streamlines' longer columns do not
+    # lengthen the grid of the others, and a hair's bytes do not depend on its group's longest hair.
+    # float32 at once, the drawn points' precision, one contiguous row per coordinate: the group's
+    # copies hold half the memory and broadcast along the grids' rows.
+    root32, direction32, normal32 = (np.ascontiguousarray(a[drawn].T, dtype=np.float32)
+                                     for a in (root, direction, normal))
     _drawn(root32, direction32, normal32, type_id[drawn], hair[drawn], salt, table,
            lift, length[drawn], diameter[drawn], pieces[drawn], tilt, out.part(drawn))
     if skin is not None:
@@ -192,14 +198,13 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
         # — a hair just past that length keeps its look, a hair five times as long lies along the
         # body. The bends keep their angle on top.
         settle = lowest[rows] * np.clip(1.0 - skin.free(rows) / length[rows], 0.0, 1.0)
-        np.subtract(grid.elevation, grid.along[:, :-1] * settle[:, None].astype(np.float32),
-                    out=grid.elevation)
-        lines = skin.lay(rows, grid.seg_length, grid.elevation, grid.along, 0.5 * diameter[rows],
+        np.subtract(grid.elevation, grid.along[:-1] * settle.astype(np.float32), out=grid.elevation)
+        lines = skin.lay(rows, grid.seg_length.T, grid.elevation.T, grid.along.T, 0.5 * diameter[rows],
                          length[rows] > skin.checked_length)
         part = out.part(rows)
         for axis in range(3):
-            part.put_points(axis, lines[:, :, axis], grid.keep)
-        part.put_widths(_widths(grid.along, diameter[rows], type_id[rows], table), grid.keep)
+            part.put_points(axis, lines[:, :, axis].T)
+        part.put_widths(_widths(grid.along, diameter[rows], type_id[rows], table))
     return out.points, counts, out.widths
 
 
@@ -215,43 +220,41 @@ class Curves:
     filled group by group (:meth:`part`)."""
 
     def __init__(self, counts: np.ndarray):
+        self.counts = counts
         self.start = np.cumsum(counts, dtype=np.int64) - counts
         self.points = np.empty((int(counts.sum()), 3), dtype=np.float32)
         self.widths = np.empty(len(self.points), dtype=np.float32)
 
     def part(self, rows) -> "_Part":
         """The output of hairs ``rows`` ((k,) ascending, or ``slice(None)`` for all)."""
-        return _Part(self, None if isinstance(rows, slice) else self.start[rows])
+        return _Part(self, rows)
 
 
 class _Part:
-    """Where the kept points of a group's (hair, point) grid go: ``start`` (k,) the first point of
-    each of its hairs in the output, None when the group is every hair (its points are the output's)."""
+    """Where the points of a group's (point, hair) grid go, hair after hair: ``source`` the flat
+    index in the grid of every point the group outputs, ``at`` where they go in the output (a slice
+    when the group is every hair: its points are the output's)."""
 
-    def __init__(self, curves: Curves, start: np.ndarray | None):
-        self.curves, self.start, self.at = curves, start, None
+    def __init__(self, curves: Curves, rows):
+        self.curves = curves
+        counts = curves.counts[rows]
+        point = np.arange(counts.max(initial=0))[:, None]
+        # The grid's (point, hair) mask read through its transpose: hair after hair.
+        kept = (point < counts).T
+        self.source = np.arange(kept.size).reshape(kept.T.shape).T[kept]
+        self.at = slice(None) if isinstance(rows, slice) else (curves.start[rows] + point).T[kept]
 
-    def _at(self, keep: np.ndarray):
-        if self.start is None:
-            return slice(None)
-        if self.at is None:               # the same for every coordinate and the widths
-            width = len(keep) // max(len(self.start), 1)
-            # int32 where the output allows: this index is as long as the group's points.
-            kind = np.int32 if len(self.curves.widths) < 2**31 else np.int64
-            self.at = (self.start[:, None].astype(kind) + np.arange(width, dtype=kind)).ravel()[keep]
-        return self.at
+    def put_points(self, axis: int, grid: np.ndarray) -> None:
+        """Coordinate ``axis`` of the (points, k) grid's points."""
+        self.curves.points[self.at, axis] = np.take(grid.ravel(), self.source)
 
-    def put_points(self, axis: int, grid: np.ndarray, keep: np.ndarray) -> None:
-        """Coordinate ``axis`` of the grid's (k, points) kept points."""
-        self.curves.points[self._at(keep), axis] = grid.ravel()[keep]
-
-    def put_widths(self, grid: np.ndarray, keep: np.ndarray) -> None:
-        self.curves.widths[self._at(keep)] = grid.ravel()[keep]
+    def put_widths(self, grid: np.ndarray) -> None:
+        self.curves.widths[self.at] = np.take(grid.ravel(), self.source)
 
 
 #: Least segments of a streamline: no longer than about a tenth of the hair (SPEC §9).
 LAID_SEGMENTS = 10
-#: Hairs grown at once within a chunk (``coat.grow_chunk``): their (hair, segment) temporaries stay
+#: Hairs grown at once within a chunk (``coat.grow_chunk``): their (segment, hair) temporaries stay
 #: in the processor's caches. A million mouse hairs grow 2.2× faster in blocks of 64k than at once,
 #: byte for byte the same (``benchmarks/RESULTS.md``).
 GROW_BLOCK = 65_536
@@ -259,16 +262,14 @@ GROW_BLOCK = 65_536
 
 @dataclass(frozen=True, eq=False)
 class _Grid:
-    """Hairs' segments on a (hair, segment) grid, float32: ``seg_length`` (scene units, 0 past a
-    hair's end), ``elevation`` (radians over the tangent plane), ``along`` (h, segments + 1) the
-    fraction of the length travelled at every point; ``counts`` (h,) int32 points per hair and
-    ``keep`` the flat mask of the grid's points that are points of hairs."""
+    """Hairs' segments on a (segment, hair) grid, float32: ``seg_length`` (S, h) scene units (0 past
+    a hair's end), ``elevation`` (S, h) radians over the tangent plane, ``along`` (S + 1, h) the
+    fraction of the length travelled at every point. A row holds one segment (or point) of every
+    hair: the per-hair numbers broadcast along it, and its operations run over the whole block."""
 
     seg_length: np.ndarray
     elevation: np.ndarray
     along: np.ndarray
-    counts: np.ndarray
-    keep: np.ndarray
 
 
 def _segments(type_id, hair, salt, table, lift, length, pieces, least=MIN_SEGMENTS) -> _Grid:
@@ -279,69 +280,83 @@ def _segments(type_id, hair, salt, table, lift, length, pieces, least=MIN_SEGMEN
     bend = np.minimum(table.bend_angle[type_id], np.pi - lift)
     droop = np.minimum(table.droop[type_id], lift)
 
-    # (hair, segment) grids in float32, the output's precision: offsets of a few mm lose nothing
-    # the output keeps. Sums run along each row, so a hair's bytes do not depend on its chunk.
-    j = np.arange(segments.max(initial=0), dtype=np.int32)
-    valid = j < segments[:, None]
-    piece = j // per_piece[:, None].astype(np.int32)          # int32 divides twice as fast
-    weight = hair_uniforms(salt, hair[:, None], 16 + piece, np.float32)
+    # (segment, hair) grids in float32, the output's precision: offsets of a few mm lose nothing
+    # the output keeps. Sums run down each column, so a hair's bytes do not depend on its chunk.
+    j = np.arange(segments.max(initial=0), dtype=np.int32)[:, None]
+    valid = j < segments
+    piece = j // per_piece.astype(np.int32)          # int32 divides twice as fast
+    weight = hair_uniforms(salt, hair, 16 + piece, np.float32)
     weight *= np.float32(2.0 * PIECE_JITTER)
     weight += np.float32(1.0 - PIECE_JITTER)
     weight *= valid
-    weight /= per_piece[:, None].astype(np.float32)
-    # The running sum's last column is the whole weight (padding adds exact zeros, whatever the
-    # chunk's widest hair), so the fractions of the length come from one sequential sum per hair.
-    reach = np.cumsum(weight, axis=1)
-    inv_total = np.float32(1.0) / reach[:, -1:]
-    along = np.zeros((h, j.size + 1), dtype=np.float32)      # fraction travelled at every point
-    np.multiply(reach, inv_total, out=along[:, 1:])
-    seg_length = weight * (length[:, None] * inv_total).astype(np.float32)
+    weight /= per_piece.astype(np.float32)
+    # The running sum's last row is the whole weight (padding adds exact zeros, whatever the
+    # chunk's longest hair), so the fractions of the length come from one sequential sum per hair.
+    reach = running_sum(weight, np.empty_like(weight))
+    inv_total = np.float32(1.0) / reach[-1:]
+    along = np.empty((len(j) + 1, h), dtype=np.float32)     # fraction travelled at every point
+    along[0] = 0.0
+    np.multiply(reach, inv_total, out=along[1:])
     # Elevation of every segment; the first one's is exactly the lift (its start fraction is 0).
-    elevation = np.where((piece & 1).astype(bool), (lift + bend)[:, None].astype(np.float32),
-                         np.float32(lift))
+    elevation = np.where((piece & 1).astype(bool), (lift + bend).astype(np.float32), np.float32(lift))
     reach -= weight
     reach *= inv_total
-    reach *= droop[:, None].astype(np.float32)
+    reach *= droop.astype(np.float32)
     elevation -= reach
-    counts = (segments + 1).astype(np.int32)
-    keep = (np.arange(j.size + 1) < counts[:, None]).ravel()
-    return _Grid(seg_length, elevation, along, counts, keep)
+    weight *= (length * inv_total).astype(np.float32)          # the segments' lengths
+    return _Grid(weight, elevation, along)
+
+
+def running_sum(steps: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``out`` (S, h) filled with the running sums of ``steps`` (S, h) down its columns, in order:
+    ``np.cumsum(steps, axis=0)`` to the bit, one row (a step of every hair) at a time — numpy's
+    cumulative sum along the short axis of a grid costs ten times as much."""
+    out[:1] = steps[:1]
+    for row in range(1, len(steps)):
+        np.add(out[row - 1], steps[row], out=out[row])
+    return out
 
 
 def _drawn(root, direction, normal, type_id, hair, salt, table, lift, length, diameter, pieces, tilt,
            part: "_Part") -> None:
-    """Hairs drawn in their root's frame, written into ``part``; ``tilt`` (h,) radians added to the
+    """Hairs drawn in their root's frame, written into ``part``; ``root``, ``direction`` and
+    ``normal`` (3, h) float32, one row per coordinate; ``tilt`` (h,) radians added to the
     elevations of a hair (None or 0: as drawn)."""
     grid = _segments(type_id, hair, salt, table, lift, length, pieces)
     elevation = grid.elevation
     if tilt is not None:
         turned = np.flatnonzero(tilt > 0.0)
-        elevation[turned] += tilt[turned, None].astype(np.float32)
+        elevation[:, turned] += tilt[turned].astype(np.float32)
 
     # Offsets along the field direction and along the normal at every point, 0 at the root.
-    h, n_points = grid.along.shape
-    ahead = np.zeros((h, n_points), dtype=np.float32)
-    up = np.zeros((h, n_points), dtype=np.float32)
-    np.cumsum(grid.seg_length * np.cos(elevation), axis=1, out=ahead[:, 1:])
-    np.cumsum(grid.seg_length * np.sin(elevation), axis=1, out=up[:, 1:])
+    n_points, h = grid.along.shape
+    ahead = np.empty((n_points, h), dtype=np.float32)
+    up = np.empty((n_points, h), dtype=np.float32)
+    ahead[0] = up[0] = 0.0
+    step = np.cos(elevation)
+    step *= grid.seg_length
+    running_sum(step, ahead[1:])
+    np.sin(elevation, out=step)
+    step *= grid.seg_length
+    running_sum(step, up[1:])
+    del step, elevation
 
-    # Points one coordinate at a time on the (hair, point) grid, packed once by a flat mask:
-    # (h, points, 3) temporaries broadcast over rows of 3 and cost several times more.
-    root32, direction32, normal32 = (np.asarray(a, dtype=np.float32) for a in (root, direction, normal))
+    # Points one coordinate at a time on the (point, hair) grid, then gathered hair after hair.
+    coordinate, rise = np.empty_like(ahead), np.empty_like(up)
     for axis in range(3):
-        coordinate = ahead * direction32[:, axis, None]
-        coordinate += up * normal32[:, axis, None]
-        coordinate += root32[:, axis, None]             # + 0 at the root: exactly the root
-        part.put_points(axis, coordinate, grid.keep)
-    del ahead, up, coordinate, elevation           # before the widths' temporaries
-    part.put_widths(_widths(grid.along, diameter, type_id, table), grid.keep)
+        np.multiply(ahead, direction[axis], out=coordinate)
+        coordinate += np.multiply(up, normal[axis], out=rise)
+        coordinate += root[axis]             # + 0 at the root: exactly the root
+        part.put_points(axis, coordinate)
+    del ahead, up, coordinate, rise           # before the widths' temporaries
+    part.put_widths(_widths(grid.along, diameter, type_id, table))
 
 
 def _widths(along, diameter, type_id, table) -> np.ndarray:
-    """The fractions travelled become the widths in place: d (1 − (1 − tip_taper) · along²), floored."""
+    """The fractions travelled (points, h) become the widths in place: d (1 − (1 − tip_taper) ·
+    along²), floored."""
     along *= along
-    along *= -(1.0 - table.tip_taper[type_id])[:, None].astype(np.float32)
+    along *= -(1.0 - table.tip_taper[type_id]).astype(np.float32)
     along += np.float32(1.0)
-    along *= diameter[:, None].astype(np.float32)
-    return np.maximum(along, np.minimum(diameter, table.min_width).astype(np.float32)[:, None],
-                      out=along)
+    along *= diameter.astype(np.float32)
+    return np.maximum(along, np.minimum(diameter, table.min_width).astype(np.float32), out=along)
