@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ConstraintError
+from ..mesh.geometry import barycentric_points
 from .density import DensityField
 from .pairs import close_pairs
 from .sampling import allocate, spread, uniform_barycentric
@@ -40,6 +41,8 @@ SEARCH_THREADS = min(2, os.cpu_count() or 1)
 _SPLIT_POINTS = 50_000
 #: Cube size, in seam margins, of the grid that finds the placed roots next to a block.
 _NEAR_CELLS = 4
+#: Most cubes of that grid (one byte each).
+_MOST_NEAR_CELLS = 1 << 21
 #: Roots sampled together; larger coats go block by block (~400 bytes per root of a block, of
 #: which ~300 are numpy arrays). Blocks this small keep those arrays in the processor's caches: 2M
 #: mouse roots take 1.8 s in blocks of 64k against 3.1 s in blocks of 500k, as evenly spread (the
@@ -184,28 +187,35 @@ def _morton(cell: np.ndarray) -> np.ndarray:
 
 
 def _near(done: list[Placed], pos: np.ndarray, margin: float):
-    """The placed roots near ``pos``: those in a cube of ``_NEAR_CELLS`` × ``margin`` next to one
-    holding a point of ``pos``, so that a block meets the shell of placed roots around it rather
-    than everything in its bounding box (blocks of a curled-up skin have big, overlapping boxes);
-    blocks whose bounds miss the box around ``pos`` are not looked at."""
+    """The placed roots near ``pos``: those in a cube of ``_NEAR_CELLS`` × ``margin`` (or more, to
+    keep the cubes of the box around ``pos`` below ``_MOST_NEAR_CELLS``) next to one holding a point
+    of ``pos``, so that a block meets the shell of placed roots around it rather than everything in
+    its bounding box (blocks of a curled-up skin have big, overlapping boxes); blocks whose bounds
+    miss the box around ``pos`` are not looked at. Roots beyond the margin that come along change
+    nothing: they conflict with none of the block's candidates."""
     if not done or not len(pos):
         return np.zeros((0, 3)), np.zeros(0)
-    size = _NEAR_CELLS * margin
-    low, high = pos.min(axis=0) - size, pos.max(axis=0) + size
+    low, high = np.array([pos[:, k].min() for k in range(3)]), np.array([pos[:, k].max() for k in range(3)])
+    # The box spans at most its longest side and two cubes more along each axis.
+    size = max(_NEAR_CELLS * margin, float((high - low).max()) / (_MOST_NEAR_CELLS ** (1 / 3) - 3))
+    low, high = low - size, high + size
     dims = ((high - low) / size).astype(np.int64) + 1
-    # The box is padded by a cube on every side, so a neighbour's key is the key plus an offset.
-    step = np.array([-1, 0, 1])
-    offsets = (step[:, None, None] + dims[0] * (step[None, :, None] + dims[1] * step[None, None, :])).ravel()
-    occupied = np.unique((np.unique(_cell_key(pos, low, size, dims))[:, None] + offsets).ravel())
+    # The cubes holding a point of pos and their neighbours, as a (z, y, x) grid of flags: the box
+    # is padded by a cube on every side, so the neighbours of a cube lie inside it.
+    occupied = np.zeros(dims[::-1], dtype=bool)
+    occupied.ravel()[_cell_key(pos, low, size, dims)] = True
+    for axis in range(3):
+        grid = np.moveaxis(occupied, axis, 0)
+        grid[1:] |= grid[:-1]
+        grid[:-1] |= grid[1:]
+    occupied = occupied.ravel()
     chosen_pos, chosen_radius = [np.zeros((0, 3))], [np.zeros(0)]
     for block in done:
         if np.any(block.low > high) or np.any(block.high < low):
             continue
         placed, radius = block.pos, block.radius
         inside = np.flatnonzero(_in_box(placed, low, high))
-        key = _cell_key(placed[inside], low, size, dims)
-        slot = np.minimum(np.searchsorted(occupied, key), len(occupied) - 1)
-        inside = inside[occupied[slot] == key]
+        inside = inside[occupied[_cell_key(placed[inside], low, size, dims)]]
         chosen_pos.append(placed[inside])
         chosen_radius.append(radius[inside])
     return np.concatenate(chosen_pos), np.concatenate(chosen_radius)
@@ -362,24 +372,21 @@ def draw_candidates(density: DensityField, n: int, rng: np.random.Generator, tri
     triangles = np.arange(len(density.upper)) if triangles is None else triangles
     proposal = density.upper[triangles] * density.area_mm2[triangles]
     expected = density.area_mm2[triangles] @ density.corner[triangles].mean(axis=1)
-    mesh = density.mesh
+    corners = density.mesh.points[density.mesh.triangles[triangles]]
     if density.uniform_per_triangle:
         # The density is its upper bound on every triangle: proposals are the points, none is thinned.
         local = np.repeat(np.arange(len(triangles)), spread(n, proposal, rng))
         bary = uniform_barycentric(rng, len(local))
-        # Corners per triangle, then gathered once per point (many points share a triangle here).
-        corners = mesh.points[mesh.triangles[triangles]] if len(triangles) < len(local) else None
         tri = triangles[local]
-        pos = np.einsum("ij,ijk->ik", bary, corners[local] if corners is not None
-                        else mesh.points[mesh.triangles[tri]])
-        return tri, bary, pos, density.upper[tri]
+        return tri, bary, barycentric_points(corners, local, bary), density.upper[tri]
     parts, have = [], 0
     while have < n:
         # Thinning keeps about expected / Σ proposal of them: draw a little more than that.
         draw = int(np.ceil((n - have) * proposal.sum() / expected * 1.05)) + 16
-        tri = np.repeat(triangles, spread(draw, proposal, rng))
-        bary = uniform_barycentric(rng, len(tri))
-        pos = np.einsum("ij,ijk->ik", bary, mesh.points[mesh.triangles[tri]])
+        local = np.repeat(np.arange(len(triangles)), spread(draw, proposal, rng))
+        bary = uniform_barycentric(rng, len(local))
+        tri = triangles[local]
+        pos = barycentric_points(corners, local, bary)
         value = density.at(tri, bary, pos)
         accept = rng.random(len(tri)) * density.upper[tri] < value
         parts.append((tri[accept], bary[accept], pos[accept], value[accept]))

@@ -157,7 +157,10 @@ def near_edges(mesh: TriMesh, planes: TrianglePlanes, tri: np.ndarray, bary: np.
     corner = np.zeros(len(mesh.points))
     np.maximum.at(corner, mesh.triangles.ravel(), np.repeat(largest, 3))
     reach = corner[mesh.triangles].max(axis=1)
-    distance = (bary * planes.height[tri]).min(axis=1)
+    height = planes.height[tri]
+    # Column by column: a reduction along the short axis of an (c, 3) array is several times slower.
+    distance = np.minimum(np.minimum(bary[:, 0] * height[:, 0], bary[:, 1] * height[:, 1]),
+                          bary[:, 2] * height[:, 2])
     band = distance < reach[tri]
     # Triangles with points farther from their edges than that, at a corner where the skin folds
     # by more than a right angle: all their points.

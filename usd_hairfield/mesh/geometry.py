@@ -29,6 +29,21 @@ def triangle_corners(mesh: TriMesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return tuple(mesh.points[mesh.triangles[:, k]] for k in range(3))
 
 
+def barycentric_points(corners: np.ndarray, tri: np.ndarray, bary: np.ndarray) -> np.ndarray:
+    """(h, 3) the points at barycentric coordinates ``bary`` (h, 3) in triangles ``tri`` (h,) whose
+    corners are ``corners`` (m, 3, 3).
+
+    Axis by axis from one column per corner: twice as fast as one einsum over the (h, 3, 3) gathered
+    corners, with the same sums in the same order (the same bits).
+    """
+    by_axis = np.ascontiguousarray(corners.transpose(2, 1, 0))           # (axis, corner, m)
+    points = np.empty((len(tri), 3))
+    for axis, column in enumerate(by_axis):
+        points[:, axis] = (bary[:, 0] * column[0][tri] + bary[:, 1] * column[1][tri]
+                           + bary[:, 2] * column[2][tri])
+    return points
+
+
 def triangle_areas(mesh: TriMesh) -> np.ndarray:
     """(m,) triangle areas in scene units² (read-only: computed once per mesh)."""
     areas = _AREAS.get(mesh)
