@@ -32,9 +32,9 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "paper"
 
 PINNED_HAIR_LAYERS = {
     "kappa0_plane": "d66a8880929ba0bb529f9c3b74e9ab623153b4fb70bb744872b6dd26f517294f",
-    "kappa1_icosphere": "6a967181ca7422747d86b16dc10486be890bbc60a5dfbb6efc77bcba7920f8ff",
-    "kappa2_sphere": "9daf250867e120ff87b7dfd574a49171850f73616df60bfd0662301757ffa317",
-    "kappa3_mouse": "dcdf4da9b123a942ea4bb3d06b3de419448ba749d13f2582051ba7957dfd1843",
+    "kappa1_icosphere": "c80ed108c2e9149317b0184cc5dab4299ea011681e0bac9e0ffb72ae44a8a207",
+    "kappa2_sphere": "8b6a2eb706600040bc82860ad73b556ad8f415d9b2490fbc044ee0225857d704",
+    "kappa3_mouse": "2e95dbdd48c66c237f1970375fadec17462e771c432c5063b51f0baac2bf673a",
     "regions_maps_guides": "0c40102fa9e5d29e2b2844181a5cab7d159cab178a295691aaf2937fa69aa16a",
 }
 PINNED_DIRECTION_MAP = "2fd2fe7c25af1dc8bc849abe107aa734ae0635b38a4d69089833ed42ff7a2fa4"

@@ -1,9 +1,10 @@
 """The viewport proxy (SPEC §13): an evenly spread subset of a coat's hairs, chosen from its plan.
 
-The proxy's hairs are chosen before any hair grows, the way the roots themselves were: a seeded
-white-noise pick of ``CANDIDATES_PER_HAIR`` candidates per proxy hair among the planned roots (so
-they follow the density), thinned by dart throwing with the spacing of the proxy's own density
-(``proxy_hairs / hairs`` of the coat's) to exactly the asked number. The proxy's hairs are then
+The proxy's hairs are chosen before any hair grows, the way the roots themselves were: a seeded,
+evenly spaced pick of ``CANDIDATES_PER_PROXY_HAIR`` candidates per proxy hair in the order of the
+planned roots (which come triangle by triangle, so the pick is spread over the skin and follows the
+density), thinned by dart throwing with the spacing of the proxy's own density (``proxy_hairs /
+hairs`` of the coat's) to exactly the asked number. The proxy's hairs are then
 taken from each chunk of the coat as it is grown (:class:`ProxyGatherer`: the same points, never
 grown twice), so a 2-million-hair coat's proxy never needs the coat in memory; only its widths are
 scaled, by
@@ -18,8 +19,16 @@ from dataclasses import replace
 import numpy as np
 
 from .density import DensityField
-from .roots import CANDIDATES_PER_HAIR, RADIUS_FACTOR, dart_throw, on_skin
+from .roots import dart_throw, on_skin
 from .surface_pairs import TrianglePlanes
+
+#: Candidates per proxy hair and their conflict radius in proxy spacings. Measured on a sphere
+#: (6,000 roots, a proxy of 600; 20 seeds): an evenly spaced pick at 1.5 and 0.5 keeps 8–10 % more
+#: than asked, with a nearest-neighbour coefficient of variation of 0.20 and every root within 1.78
+#: proxy spacings of a proxy hair on average (above 2 for 1 seed in 20); a random pick of as many
+#: at 0.45 gave 0.24 and 2.07 (above 2 for 15 seeds in 20).
+CANDIDATES_PER_PROXY_HAIR = 1.5
+PROXY_RADIUS_FACTOR = 0.5
 
 
 def proxy_subset(density: DensityField, root_triangle: np.ndarray, root_barycentric: np.ndarray,
@@ -38,13 +47,13 @@ def proxy_subset(density: DensityField, root_triangle: np.ndarray, root_barycent
         return np.arange(n, dtype=np.int64)
     if wanted <= 0:
         return np.zeros(0, dtype=np.int64)
-    candidates = np.sort(rng.choice(n, size=min(n, int(np.ceil(CANDIDATES_PER_HAIR * wanted))),
-                                    replace=False))
+    picked = min(n, int(np.ceil(CANDIDATES_PER_PROXY_HAIR * wanted)))
+    candidates = np.floor((np.arange(picked) + rng.random()) * (n / picked)).astype(np.int64)
     tri, bary = root_triangle[candidates], root_barycentric[candidates]
     mesh = density.mesh
     pos = np.einsum("ij,ijk->ik", bary, mesh.points[mesh.triangles[tri]])
     rho = density.at(tri, bary, pos) * (wanted / density.expected_hairs)   # proxy hairs/mm²
-    radius = RADIUS_FACTOR / np.sqrt(np.maximum(rho, 1e-300)) / density.mm_per_unit
+    radius = PROXY_RADIUS_FACTOR / np.sqrt(np.maximum(rho, 1e-300)) / density.mm_per_unit
     kept = dart_throw(pos, radius, np.zeros((0, 3)), np.zeros(0), wanted, rng,
                       on_skin(mesh, TrianglePlanes.of(mesh), tri, bary, radius))
     return candidates[kept].astype(np.int64)
