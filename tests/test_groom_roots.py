@@ -34,7 +34,7 @@ def test_blue_noise_is_even_and_white_noise_is_not():
     tri, bary = roots.blue_noise_roots(density, 6320, np.random.default_rng(0))
     p = positions(mesh, tri, bary)
     cv, d = nearest_cv(p, interior(p))
-    assert len(tri) == 6320 and cv < 0.28                # 0.24 with 1.5 candidates per root
+    assert len(tri) == 6320 and cv < 0.25    # 0.22–0.23 (1.25 stratified candidates a root; 1.5 random: 0.24)
     assert d.min() > 0.4 / np.sqrt(63.2)                 # no two follicles almost on top of each other
     tri, bary = roots.white_noise_roots(density, 6320, np.random.default_rng(0))
     p = positions(mesh, tri, bary)

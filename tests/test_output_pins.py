@@ -31,11 +31,11 @@ from usd_scenes import define_mesh, new_stage
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "paper"
 
 PINNED_HAIR_LAYERS = {
-    "kappa0_plane": "d66a8880929ba0bb529f9c3b74e9ab623153b4fb70bb744872b6dd26f517294f",
-    "kappa1_icosphere": "c80ed108c2e9149317b0184cc5dab4299ea011681e0bac9e0ffb72ae44a8a207",
-    "kappa2_sphere": "8b6a2eb706600040bc82860ad73b556ad8f415d9b2490fbc044ee0225857d704",
-    "kappa3_mouse": "2e95dbdd48c66c237f1970375fadec17462e771c432c5063b51f0baac2bf673a",
-    "regions_maps_guides": "0c40102fa9e5d29e2b2844181a5cab7d159cab178a295691aaf2937fa69aa16a",
+    "kappa0_plane": "a07ff0bcda3b6c775c0ac09384fe1595f9458102d85b6ff4ef4e5df48882204a",
+    "kappa1_icosphere": "beaa47e177531f9afa969c7ab8c240f586bcb53ffcb537e93fd78b9a8b6c4e4b",
+    "kappa2_sphere": "83ee8feee62ddbf318a928c547831829a010f42f531d9793c39d889fb1b6f2c5",
+    "kappa3_mouse": "f1baf6f225c4cc9a6f1cc075a47ef635ea4ed8d7331f9a526a84112803c1f913",
+    "regions_maps_guides": "b47b13bb662f36230c10e0cbd8685b074742017ad9d762e098bc7a467121b81a",
 }
 PINNED_DIRECTION_MAP = "2fd2fe7c25af1dc8bc849abe107aa734ae0635b38a4d69089833ed42ff7a2fa4"
 

@@ -1,15 +1,16 @@
 """Root placement: follicle-like blue noise (and the control experiment's white noise).
 
-Blue noise by dart throwing over a fixed set of candidates: ``CANDIDATES_PER_HAIR`` white-noise
-candidates per hair are drawn in proportion to the density, each gets a random priority and a
-conflict radius ``α / √ρ`` from the local target density ``ρ``, and the greedy maximal set in
-priority order — which is what sequential dart throwing would keep — is found in parallel rounds
-(each round keeps every candidate that precedes all its undecided neighbours). The conflicting
-pairs are found on the skin (:mod:`.surface_pairs`: on each triangle's plane, and in space only
-near edges and sharp folds), which finds the pairs the search in space finds, but between sheets
-of skin pressed together. The set then gets exactly the asked count: the latest darts go, or the
-candidates farthest from any root join. Cost is linear in the hair count; memory is bounded by
-sampling large coats in blocks.
+Blue noise by dart throwing over a fixed set of candidates: ``CANDIDATES_PER_HAIR`` candidates per
+hair are drawn in proportion to the density, stratified over each triangle (one to a cell of a
+lattice of small triangles like it: :func:`.sampling.lattice_barycentric`), each gets a random
+priority and a conflict radius ``α / √ρ`` from the local target density ``ρ``, and the greedy
+maximal set in priority order — which is what sequential dart throwing would keep — is found in
+parallel rounds (each round keeps every candidate that precedes all its undecided neighbours). The
+conflicting pairs are found on the skin (:mod:`.surface_pairs`: on each triangle's plane, and in
+space only near edges and sharp folds), which finds the pairs the search in space finds, but
+between sheets of skin pressed together. The set then gets exactly the asked count: the latest
+darts go, or the candidates farthest from any root join. Cost is linear in the hair count; memory
+is bounded by sampling large coats in blocks.
 """
 
 from __future__ import annotations
@@ -24,16 +25,18 @@ from ..errors import ConstraintError
 from ..mesh.geometry import barycentric_points
 from .density import DensityField
 from .pairs import close_pairs
-from .sampling import allocate, spread, uniform_barycentric
+from .sampling import allocate, spread, triangle_points
 from .surface_pairs import TrianglePlanes, largest_radius, near_edges, pairs_within_triangles
 
-#: White-noise candidates drawn per root. Measured on a plane (coefficient of variation of the
-#: nearest-neighbour distance; white noise gives 0.52), each with the largest radius factor that
-#: still overshoots by ~5 %: 1.4 → 0.25, 1.5 → 0.24, 1.7 → 0.22, 2 → 0.19 at 4/3 of the cost of 1.5.
-CANDIDATES_PER_HAIR = 1.5
+#: Stratified candidates drawn per root. Stratified candidates spread better than white noise for
+#: fewer of them (coefficient of variation of the nearest-neighbour distance relative to the local
+#: spacing, white noise 0.52; the mouse and a plane of 0.5–500 roots a triangle): 1.25 of them at
+#: radius factor 0.45 give 0.223–0.227 with a maximal set 3–5 % over the count, where 1.5 white-noise
+#: candidates gave 0.240 (1.2 at 0.43: 0.235, but only 1 % over on the finest plane).
+CANDIDATES_PER_HAIR = 1.25
 #: Conflict radius in units of the local mean spacing 1/√ρ, chosen so that the maximal set
-#: overshoots the wanted count by ~5 %: the trim then removes the latest darts and no filling in
-#: (which puts roots closer than the radius) is needed.
+#: overshoots the wanted count by a few per cent: the trim then removes the latest darts and no
+#: filling in (which puts roots closer than the radius) is needed.
 RADIUS_FACTOR = 0.45
 #: Threads the conflict search uses (results do not depend on it).
 SEARCH_THREADS = min(2, os.cpu_count() or 1)
@@ -87,7 +90,7 @@ def blue_noise_roots(density: DensityField, n: int, rng: np.random.Generator
         """A block's candidates and their conflicts on the skin: what needs no other block."""
         triangles, count, block_rng = block
         tri, bary, pos, rho = draw_candidates(density, int(np.ceil(CANDIDATES_PER_HAIR * count)),
-                                              block_rng, triangles)
+                                              block_rng, triangles, stratified=True)
         rho *= n / density.expected_hairs                                   # target hairs/mm²
         radius = RADIUS_FACTOR / np.sqrt(np.maximum(rho, 1e-300)) / density.mm_per_unit
         return tri, bary, pos, radius, on_skin(mesh, planes, tri, bary, radius)
@@ -362,10 +365,12 @@ def _pairs(pos: np.ndarray, r: float, threads: int) -> tuple[np.ndarray, np.ndar
     return np.concatenate([f[0] for f in found]), np.concatenate([f[1] for f in found])
 
 
-def draw_candidates(density: DensityField, n: int, rng: np.random.Generator, triangles: np.ndarray | None = None
-          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """At least ``n`` white-noise points with the density (on ``triangles`` only, if given):
-    proposals from its upper bound, thinned to it.
+def draw_candidates(density: DensityField, n: int, rng: np.random.Generator,
+                    triangles: np.ndarray | None = None, stratified: bool = False
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """At least ``n`` points with the density (on ``triangles`` only, if given): proposals from its
+    upper bound, thinned to it. The proposals are white noise, or ``stratified`` over each triangle
+    (:func:`.sampling.lattice_barycentric`).
 
     Returns ``(tri (k,) int64, bary (k, 3), positions (k, 3) scene units, density (k,) hairs/mm²)``.
     """
@@ -375,16 +380,14 @@ def draw_candidates(density: DensityField, n: int, rng: np.random.Generator, tri
     corners = density.mesh.points[density.mesh.triangles[triangles]]
     if density.uniform_per_triangle:
         # The density is its upper bound on every triangle: proposals are the points, none is thinned.
-        local = np.repeat(np.arange(len(triangles)), spread(n, proposal, rng))
-        bary = uniform_barycentric(rng, len(local))
+        local, bary = triangle_points(rng, spread(n, proposal, rng), stratified)
         tri = triangles[local]
         return tri, bary, barycentric_points(corners, local, bary), density.upper[tri]
     parts, have = [], 0
     while have < n:
         # Thinning keeps about expected / Σ proposal of them: draw a little more than that.
         draw = int(np.ceil((n - have) * proposal.sum() / expected * 1.05)) + 16
-        local = np.repeat(np.arange(len(triangles)), spread(draw, proposal, rng))
-        bary = uniform_barycentric(rng, len(local))
+        local, bary = triangle_points(rng, spread(draw, proposal, rng), stratified)
         tri = triangles[local]
         pos = barycentric_points(corners, local, bary)
         value = density.at(tri, bary, pos)

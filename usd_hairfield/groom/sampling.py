@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..ragged import ragged_arange
+
 
 def allocate(total: int, weights: np.ndarray) -> np.ndarray:
     """Integer counts summing to ``total`` in proportion to ``weights`` (largest remainder)."""
@@ -24,6 +26,50 @@ def uniform_barycentric(rng: np.random.Generator, n: int) -> np.ndarray:
     r = rng.random((n, 2))
     s = np.sqrt(r[:, 0])
     return np.stack([1.0 - s, s * (1.0 - r[:, 1]), s * r[:, 1]], axis=1)
+
+
+def lattice_barycentric(rng: np.random.Generator, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Stratified points: ``counts[t]`` on triangle ``t``, each uniform in its own cell.
+
+    A triangle cut ``k`` times along each side (``k = ⌈√counts[t]⌉``) is ``k²`` small triangles like
+    it, in rows along the edge from corner 0 to corner 1 (row ``r`` holds ``2(k − r) − 1`` of them,
+    pointing up and down in turn); an evenly spaced ``counts[t]`` of them, from a random start, get
+    a point each. Unlike independent points no two crowd into one cell or leave one empty.
+
+    Returns ``(triangle (N,) int64 index into counts, bary (N, 3))``, ``N = Σ counts``, triangle by
+    triangle and row by row.
+    """
+    counts = np.asarray(counts, dtype=np.int64)
+    # Exact: the square root of a perfect square is exact, that of any other integer no integer.
+    k = np.ceil(np.sqrt(counts)).astype(np.int64)
+    cells = k * k
+    start = rng.integers(0, np.maximum(cells, 1))
+    tri, i = ragged_arange(counts)
+    # The i-th point's cell q is the first whose (q + 1)·counts + start reaches (i + 1)·k² (in
+    # floats: integers below 2⁵³, and a quotient that is no integer lies 1/counts from one).
+    k, size = k[tri], (1.0 / np.maximum(k, 1))[tri]
+    q = np.floor(((i + 1) * cells[tri] - start[tri] - 1) / counts[tri]).astype(np.int64)
+    # Rows 0 … r − 1 hold r(2k − r) = k² − (k − r)² cells (exact as above).
+    row = (k - np.sqrt(k * k - q)).astype(np.int64)
+    along = q - row * (2 * k - row)
+    x, y = rng.random((2, len(q)))
+    # Uniform in the cell's parallelogram, then folded into its upper (x + y ≤ 1) or lower half.
+    flip = (x + y > 1.0) != (along & 1).astype(bool)
+    x, y = np.where(flip, 1.0 - x, x), np.where(flip, 1.0 - y, y)
+    bary = np.empty((len(q), 3))
+    bary[:, 1] = ((along >> 1) + x) * size
+    bary[:, 2] = (row + y) * size
+    bary[:, 0] = np.maximum(1.0 - bary[:, 1] - bary[:, 2], 0.0)
+    return tri, bary
+
+
+def triangle_points(rng: np.random.Generator, counts: np.ndarray, stratified: bool
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """``counts[t]`` points on triangle ``t``, stratified (:func:`lattice_barycentric`) or
+    independent: ``(triangle (N,) int64 index into counts, bary (N, 3))``, triangle by triangle."""
+    if stratified:
+        return lattice_barycentric(rng, counts)
+    return np.repeat(np.arange(len(counts)), counts), uniform_barycentric(rng, int(np.sum(counts)))
 
 
 def spread(total: int, weights: np.ndarray, rng: np.random.Generator) -> np.ndarray:
