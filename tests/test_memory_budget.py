@@ -114,4 +114,6 @@ def test_a_measured_process_stays_under_its_estimate(tmp_path, count, length_sca
     peak = _peak_rss_of([sys.executable, "-m", "usd_hairfield.cli", "-q", "process", str(source),
                          "-o", str(tmp_path / "mouse.hair.usdc")])
     assert peak <= estimate.total, (peak, estimate)
-    assert estimate.total <= 2.5 * peak, (peak, estimate)   # small coats: the fixed terms dominate
+    # Small coats: the fixed terms dominate (150,000 short hairs: 576 MB for a peak of 218 MiB since
+    # the root blocks go straight into the plan's arrays, 231–241 MiB before).
+    assert estimate.total <= 2.75 * peak, (peak, estimate)

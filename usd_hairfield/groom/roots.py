@@ -95,7 +95,7 @@ def blue_noise_roots(density: DensityField, n: int, rng: np.random.Generator
         radius = RADIUS_FACTOR / np.sqrt(np.maximum(rho, 1e-300)) / density.mm_per_unit
         return tri, bary, pos, radius, on_skin(mesh, planes, tri, bary, radius)
 
-    done, parts = [], []
+    done, root_tri, root_bary, start = [], np.empty(n, dtype=np.int64), np.empty((n, 3)), 0
     # The next block's candidates are drawn while this one's darts are thrown (each block has its
     # own generator, used in the same order either way: the roots do not depend on the threads).
     for (_, count, block_rng), (tri, bary, pos, radius, skin) in zip(work, _ahead(candidates, work)):
@@ -104,12 +104,12 @@ def blue_noise_roots(density: DensityField, n: int, rng: np.random.Generator
         fixed_pos, fixed_radius = _near(done, pos[skin.band], 2.0 * radius.max())
         kept = dart_throw(pos, radius, fixed_pos, fixed_radius, count, block_rng, skin,
                           threads=1 if len(work) > 1 else SEARCH_THREADS)
-        parts.append((tri[kept], bary[kept]))
+        np.take(tri, kept, out=root_tri[start:start + count])
+        np.take(bary, kept, axis=0, out=root_bary[start:start + count])
+        start += count
         edge_kept = kept[skin.band[kept]]
         done.append(Placed.of(pos[edge_kept], radius[edge_kept]))
-    if not parts:
-        return np.zeros(0, dtype=np.int64), np.zeros((0, 3))
-    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+    return root_tri, root_bary
 
 
 def _ahead(function, items: list):
