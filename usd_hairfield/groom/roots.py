@@ -1,15 +1,16 @@
 """Root placement: follicle-like blue noise (and the control experiment's white noise).
 
-Blue noise by dart throwing over a fixed set of candidates: ``CANDIDATES_PER_HAIR`` white-noise
-candidates per hair are drawn in proportion to the density, each gets a random priority and a
-conflict radius ``α / √ρ`` from the local target density ``ρ``, and the greedy maximal set in
-priority order — which is what sequential dart throwing would keep — is found in parallel rounds
-(each round keeps every candidate that precedes all its undecided neighbours). The conflicting
-pairs are found on the skin (:mod:`.surface_pairs`: on each triangle's plane, and in space only
-near edges and sharp folds), which finds the pairs the search in space finds, but between sheets
-of skin pressed together. The set then gets exactly the asked count: the latest darts go, or the
-candidates farthest from any root join. Cost is linear in the hair count; memory is bounded by
-sampling large coats in blocks.
+Blue noise by dart throwing over a fixed set of candidates: ``CANDIDATES_PER_HAIR`` candidates per
+hair are drawn in proportion to the density, stratified over each triangle (one to a cell of a
+lattice of small triangles like it: :func:`.sampling.lattice_barycentric`), each gets a random
+priority and a conflict radius ``α / √ρ`` from the local target density ``ρ``, and the greedy
+maximal set in priority order — which is what sequential dart throwing would keep — is found in
+parallel rounds (each round keeps every candidate that precedes all its undecided neighbours). The
+conflicting pairs are found on the skin (:mod:`.surface_pairs`: on each triangle's plane, and in
+space only near edges and sharp folds), which finds the pairs the search in space finds, but
+between sheets of skin pressed together. The set then gets exactly the asked count: the latest
+darts go, or the candidates farthest from any root join. Cost is linear in the hair count; memory
+is bounded by sampling large coats in blocks.
 """
 
 from __future__ import annotations
@@ -21,18 +22,21 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ConstraintError
+from ..mesh.geometry import barycentric_points
 from .density import DensityField
 from .pairs import close_pairs
-from .sampling import allocate, spread, uniform_barycentric
+from .sampling import allocate, spread, triangle_points
 from .surface_pairs import TrianglePlanes, largest_radius, near_edges, pairs_within_triangles
 
-#: White-noise candidates drawn per root. Measured on a plane (coefficient of variation of the
-#: nearest-neighbour distance; white noise gives 0.52), each with the largest radius factor that
-#: still overshoots by ~5 %: 1.4 → 0.25, 1.5 → 0.24, 1.7 → 0.22, 2 → 0.19 at 4/3 of the cost of 1.5.
-CANDIDATES_PER_HAIR = 1.5
+#: Stratified candidates drawn per root. Stratified candidates spread better than white noise for
+#: fewer of them (coefficient of variation of the nearest-neighbour distance relative to the local
+#: spacing, white noise 0.52; the mouse and a plane of 0.5–500 roots a triangle): 1.25 of them at
+#: radius factor 0.45 give 0.223–0.227 with a maximal set 3–5 % over the count, where 1.5 white-noise
+#: candidates gave 0.240 (1.2 at 0.43: 0.235, but only 1 % over on the finest plane).
+CANDIDATES_PER_HAIR = 1.25
 #: Conflict radius in units of the local mean spacing 1/√ρ, chosen so that the maximal set
-#: overshoots the wanted count by ~5 %: the trim then removes the latest darts and no filling in
-#: (which puts roots closer than the radius) is needed.
+#: overshoots the wanted count by a few per cent: the trim then removes the latest darts and no
+#: filling in (which puts roots closer than the radius) is needed.
 RADIUS_FACTOR = 0.45
 #: Threads the conflict search uses (results do not depend on it).
 SEARCH_THREADS = min(2, os.cpu_count() or 1)
@@ -40,6 +44,8 @@ SEARCH_THREADS = min(2, os.cpu_count() or 1)
 _SPLIT_POINTS = 50_000
 #: Cube size, in seam margins, of the grid that finds the placed roots next to a block.
 _NEAR_CELLS = 4
+#: Most cubes of that grid (one byte each).
+_MOST_NEAR_CELLS = 1 << 21
 #: Roots sampled together; larger coats go block by block (~400 bytes per root of a block, of
 #: which ~300 are numpy arrays). Blocks this small keep those arrays in the processor's caches: 2M
 #: mouse roots take 1.8 s in blocks of 64k against 3.1 s in blocks of 500k, as evenly spread (the
@@ -84,12 +90,12 @@ def blue_noise_roots(density: DensityField, n: int, rng: np.random.Generator
         """A block's candidates and their conflicts on the skin: what needs no other block."""
         triangles, count, block_rng = block
         tri, bary, pos, rho = draw_candidates(density, int(np.ceil(CANDIDATES_PER_HAIR * count)),
-                                              block_rng, triangles)
+                                              block_rng, triangles, stratified=True)
         rho *= n / density.expected_hairs                                   # target hairs/mm²
         radius = RADIUS_FACTOR / np.sqrt(np.maximum(rho, 1e-300)) / density.mm_per_unit
         return tri, bary, pos, radius, on_skin(mesh, planes, tri, bary, radius)
 
-    done, parts = [], []
+    done, root_tri, root_bary, start = [], np.empty(n, dtype=np.int64), np.empty((n, 3)), 0
     # The next block's candidates are drawn while this one's darts are thrown (each block has its
     # own generator, used in the same order either way: the roots do not depend on the threads).
     for (_, count, block_rng), (tri, bary, pos, radius, skin) in zip(work, _ahead(candidates, work)):
@@ -98,12 +104,12 @@ def blue_noise_roots(density: DensityField, n: int, rng: np.random.Generator
         fixed_pos, fixed_radius = _near(done, pos[skin.band], 2.0 * radius.max())
         kept = dart_throw(pos, radius, fixed_pos, fixed_radius, count, block_rng, skin,
                           threads=1 if len(work) > 1 else SEARCH_THREADS)
-        parts.append((tri[kept], bary[kept]))
+        np.take(tri, kept, out=root_tri[start:start + count])
+        np.take(bary, kept, axis=0, out=root_bary[start:start + count])
+        start += count
         edge_kept = kept[skin.band[kept]]
         done.append(Placed.of(pos[edge_kept], radius[edge_kept]))
-    if not parts:
-        return np.zeros(0, dtype=np.int64), np.zeros((0, 3))
-    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+    return root_tri, root_bary
 
 
 def _ahead(function, items: list):
@@ -184,28 +190,35 @@ def _morton(cell: np.ndarray) -> np.ndarray:
 
 
 def _near(done: list[Placed], pos: np.ndarray, margin: float):
-    """The placed roots near ``pos``: those in a cube of ``_NEAR_CELLS`` × ``margin`` next to one
-    holding a point of ``pos``, so that a block meets the shell of placed roots around it rather
-    than everything in its bounding box (blocks of a curled-up skin have big, overlapping boxes);
-    blocks whose bounds miss the box around ``pos`` are not looked at."""
+    """The placed roots near ``pos``: those in a cube of ``_NEAR_CELLS`` × ``margin`` (or more, to
+    keep the cubes of the box around ``pos`` below ``_MOST_NEAR_CELLS``) next to one holding a point
+    of ``pos``, so that a block meets the shell of placed roots around it rather than everything in
+    its bounding box (blocks of a curled-up skin have big, overlapping boxes); blocks whose bounds
+    miss the box around ``pos`` are not looked at. Roots beyond the margin that come along change
+    nothing: they conflict with none of the block's candidates."""
     if not done or not len(pos):
         return np.zeros((0, 3)), np.zeros(0)
-    size = _NEAR_CELLS * margin
-    low, high = pos.min(axis=0) - size, pos.max(axis=0) + size
+    low, high = np.array([pos[:, k].min() for k in range(3)]), np.array([pos[:, k].max() for k in range(3)])
+    # The box spans at most its longest side and two cubes more along each axis.
+    size = max(_NEAR_CELLS * margin, float((high - low).max()) / (_MOST_NEAR_CELLS ** (1 / 3) - 3))
+    low, high = low - size, high + size
     dims = ((high - low) / size).astype(np.int64) + 1
-    # The box is padded by a cube on every side, so a neighbour's key is the key plus an offset.
-    step = np.array([-1, 0, 1])
-    offsets = (step[:, None, None] + dims[0] * (step[None, :, None] + dims[1] * step[None, None, :])).ravel()
-    occupied = np.unique((np.unique(_cell_key(pos, low, size, dims))[:, None] + offsets).ravel())
+    # The cubes holding a point of pos and their neighbours, as a (z, y, x) grid of flags: the box
+    # is padded by a cube on every side, so the neighbours of a cube lie inside it.
+    occupied = np.zeros(dims[::-1], dtype=bool)
+    occupied.ravel()[_cell_key(pos, low, size, dims)] = True
+    for axis in range(3):
+        grid = np.moveaxis(occupied, axis, 0)
+        grid[1:] |= grid[:-1]
+        grid[:-1] |= grid[1:]
+    occupied = occupied.ravel()
     chosen_pos, chosen_radius = [np.zeros((0, 3))], [np.zeros(0)]
     for block in done:
         if np.any(block.low > high) or np.any(block.high < low):
             continue
         placed, radius = block.pos, block.radius
         inside = np.flatnonzero(_in_box(placed, low, high))
-        key = _cell_key(placed[inside], low, size, dims)
-        slot = np.minimum(np.searchsorted(occupied, key), len(occupied) - 1)
-        inside = inside[occupied[slot] == key]
+        inside = inside[occupied[_cell_key(placed[inside], low, size, dims)]]
         chosen_pos.append(placed[inside])
         chosen_radius.append(radius[inside])
     return np.concatenate(chosen_pos), np.concatenate(chosen_radius)
@@ -352,34 +365,31 @@ def _pairs(pos: np.ndarray, r: float, threads: int) -> tuple[np.ndarray, np.ndar
     return np.concatenate([f[0] for f in found]), np.concatenate([f[1] for f in found])
 
 
-def draw_candidates(density: DensityField, n: int, rng: np.random.Generator, triangles: np.ndarray | None = None
-          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """At least ``n`` white-noise points with the density (on ``triangles`` only, if given):
-    proposals from its upper bound, thinned to it.
+def draw_candidates(density: DensityField, n: int, rng: np.random.Generator,
+                    triangles: np.ndarray | None = None, stratified: bool = False
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """At least ``n`` points with the density (on ``triangles`` only, if given): proposals from its
+    upper bound, thinned to it. The proposals are white noise, or ``stratified`` over each triangle
+    (:func:`.sampling.lattice_barycentric`).
 
     Returns ``(tri (k,) int64, bary (k, 3), positions (k, 3) scene units, density (k,) hairs/mm²)``.
     """
     triangles = np.arange(len(density.upper)) if triangles is None else triangles
     proposal = density.upper[triangles] * density.area_mm2[triangles]
     expected = density.area_mm2[triangles] @ density.corner[triangles].mean(axis=1)
-    mesh = density.mesh
+    corners = density.mesh.points[density.mesh.triangles[triangles]]
     if density.uniform_per_triangle:
         # The density is its upper bound on every triangle: proposals are the points, none is thinned.
-        local = np.repeat(np.arange(len(triangles)), spread(n, proposal, rng))
-        bary = uniform_barycentric(rng, len(local))
-        # Corners per triangle, then gathered once per point (many points share a triangle here).
-        corners = mesh.points[mesh.triangles[triangles]] if len(triangles) < len(local) else None
+        local, bary = triangle_points(rng, spread(n, proposal, rng), stratified)
         tri = triangles[local]
-        pos = np.einsum("ij,ijk->ik", bary, corners[local] if corners is not None
-                        else mesh.points[mesh.triangles[tri]])
-        return tri, bary, pos, density.upper[tri]
+        return tri, bary, barycentric_points(corners, local, bary), density.upper[tri]
     parts, have = [], 0
     while have < n:
         # Thinning keeps about expected / Σ proposal of them: draw a little more than that.
         draw = int(np.ceil((n - have) * proposal.sum() / expected * 1.05)) + 16
-        tri = np.repeat(triangles, spread(draw, proposal, rng))
-        bary = uniform_barycentric(rng, len(tri))
-        pos = np.einsum("ij,ijk->ik", bary, mesh.points[mesh.triangles[tri]])
+        local, bary = triangle_points(rng, spread(draw, proposal, rng), stratified)
+        tri = triangles[local]
+        pos = barycentric_points(corners, local, bary)
         value = density.at(tri, bary, pos)
         accept = rng.random(len(tri)) * density.upper[tri] < value
         parts.append((tri[accept], bary[accept], pos[accept], value[accept]))
