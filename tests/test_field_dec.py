@@ -78,3 +78,17 @@ def test_degenerate_triangle_is_left_out():
     assert np.isfinite(1.0 / star0).all() and star0[3] > 0
     np.testing.assert_allclose(star0[:3], [1 / 6] * 3, rtol=1e-14)
     assert np.isfinite(dec.hodge_laplacian1(mesh).toarray()).all()
+
+
+@pytest.mark.parametrize("mesh", [icosphere(2), torus(12, 6)], ids=["sphere", "torus"])
+def test_vector_one_form_integrates_linear_fields_exactly(mesh):
+    # A constant field a is the gradient of p · a, whose 1-form is d0 (p · a); a linear field
+    # u = B p integrates along an edge to its midpoint value times the edge vector.
+    a = np.array([0.3, -1.2, 0.7])
+    Pi = dec.vector_one_form(mesh)
+    constant = np.tile(a, (mesh.n_points, 1))
+    np.testing.assert_allclose(Pi @ constant.ravel(), dec.d0(mesh) @ (mesh.points @ a), atol=1e-12)
+    B = np.random.default_rng(0).standard_normal((3, 3))
+    p = mesh.points[mesh.edges]
+    expected = np.einsum("ij,ij->i", p.mean(axis=1) @ B.T, p[:, 1] - p[:, 0])
+    np.testing.assert_allclose(Pi @ (mesh.points @ B.T).ravel(), expected, atol=1e-12)

@@ -26,7 +26,27 @@ def directions(mesh, one_form):
     return interpolate_field(mesh, one_form, ()).directions(mesh, triangle, barycentric)
 
 
-def test_every_kind_takes_few_outer_iterations_and_scalar_solves(monkeypatch):
+def test_every_kind_takes_few_outer_iterations_of_three_v_cycles(monkeypatch):
+    # The vector-field preconditioner: one scalar solve (the start's) and three V-cycles an iteration
+    # (one per ambient component), no triangle problem; 22 iterations at levels 5 to 8.
+    mesh = icosphere(6)
+    constraints = every_kind(mesh)
+    solves, cycles = [], []
+    solve, cycle = multigrid.GroundedSolver.__call__, multigrid.GroundedSolver.v_cycle
+    monkeypatch.setattr(multigrid.GroundedSolver, "__call__",
+                        lambda self, rhs, rtol: solves.append(rtol) or solve(self, rhs, rtol))
+    monkeypatch.setattr(multigrid.GroundedSolver, "v_cycle", lambda self, rhs: cycles.append(1) or cycle(self, rhs))
+    one_form, iterations = edge_cg.edge_cg(mesh, constraints)
+    assert iterations <= 24
+    assert len(solves) == 1 and len(cycles) == 3 * iterations
+    # ... and it lands where the split-preconditioned CG run far tighter does.
+    monkeypatch.setattr(edge_cg, "EDGE_CG_RTOL", 1e-10)
+    reference, _ = edge_cg.split_cg(mesh, constraints)
+    difference = angles(directions(mesh, one_form), directions(mesh, reference))
+    assert np.median(difference) < 0.01 and difference.max() < 0.5
+
+
+def test_the_split_preconditioner_takes_few_outer_iterations_and_scalar_solves(monkeypatch):
     # With the Jacobi term in the preconditioner this took 9 outer iterations (38 scalar solves):
     # where the split inverts M exactly the preconditioned spectrum is [1, 3.1] and it takes 6.
     mesh = icosphere(6)
@@ -35,12 +55,10 @@ def test_every_kind_takes_few_outer_iterations_and_scalar_solves(monkeypatch):
     solve = multigrid.GroundedSolver.__call__
     monkeypatch.setattr(multigrid.GroundedSolver, "__call__",
                         lambda self, rhs, rtol: solves.append(rtol) or solve(self, rhs, rtol))
-    one_form, iterations = edge_cg.edge_cg(mesh, constraints)
+    one_form, iterations = edge_cg.split_cg(mesh, constraints)
     assert iterations <= 7
     assert len(solves) == 2 + 4 * iterations <= 30        # the start's two, then two L and two K each
-    # ... and it lands where the CG run far tighter does.
-    monkeypatch.setattr(edge_cg, "EDGE_CG_RTOL", 1e-10)
-    reference, _ = edge_cg.edge_cg(mesh, constraints)
+    reference = edge_cg.edge_cg(mesh, constraints)[0]
     difference = angles(directions(mesh, one_form), directions(mesh, reference))
     assert np.median(difference) < 0.01 and difference.max() < 0.5
 
@@ -48,10 +66,10 @@ def test_every_kind_takes_few_outer_iterations_and_scalar_solves(monkeypatch):
 def test_every_kind_matches_the_direct_solve():
     mesh = icosphere(5)
     constraints = every_kind(mesh)
-    one_form, _ = edge_cg.edge_cg(mesh, constraints)
-    reference = equation1.solve_direct(mesh, constraints)
-    difference = angles(directions(mesh, one_form), directions(mesh, reference))
-    assert np.median(difference) < 0.01 and difference.max() < 0.1
+    reference = directions(mesh, equation1.solve_direct(mesh, constraints))
+    for cg in (edge_cg.edge_cg, edge_cg.split_cg):
+        difference = angles(directions(mesh, cg(mesh, constraints)[0]), reference)
+        assert np.median(difference) < 0.01 and difference.max() < 0.1
 
 
 @pytest.mark.parametrize("mesh, exact", [(icosphere(3), True), (grid_plane(8, 8), False)],

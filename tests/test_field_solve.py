@@ -326,20 +326,21 @@ def test_a_small_mesh_with_many_holes_is_solved_directly():
     assert np.array_equal(solve_one_form(mesh, constraints)[0], reference)
 
 
-def test_edge_cg_iterations_do_not_grow_with_the_resolution():
-    # Jacobi CG needed 187 → 356 iterations from level 4 to 5 (and ~1200 at level 7); the split-based
-    # preconditioner keeps the count about constant (11 at both here).
+@pytest.mark.parametrize("cg, most", [(edge_cg.edge_cg, 24), (edge_cg.split_cg, 20)], ids=["vector", "split"])
+def test_edge_cg_iterations_do_not_grow_with_the_resolution(cg, most):
+    # Jacobi CG needed 187 → 356 iterations from level 4 to 5 (and ~1200 at level 7); both
+    # preconditioners keep the count about constant.
     counts = []
     for level in (3, 5):
         mesh = icosphere(level)
         on, eastwards = equator_edges(mesh.points, mesh.edges, up=2)
         constraints = constraints_for(mesh, vertex=poles(mesh), edge_weight=10.0 * on,
                                       edge_value=on * np.where(eastwards, 1.0, -1.0))
-        one_form, iterations = edge_cg.edge_cg(mesh, constraints)
+        one_form, iterations = cg(mesh, constraints)
         reference = equation1.solve_direct(mesh, constraints)
         assert np.linalg.norm(one_form - reference) < 1e-5 * np.linalg.norm(reference)
         counts.append(iterations)
-    assert max(counts) <= 20, counts
+    assert max(counts) <= most, counts
 
 
 def test_wrong_constraint_sizes_are_a_clear_error():

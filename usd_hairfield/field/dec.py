@@ -53,6 +53,26 @@ def d1(mesh: TriMesh) -> sparse.csr_matrix:
     return d1_incidence(mesh).sparse()
 
 
+def vector_one_form(mesh: TriMesh) -> sparse.csr_matrix:
+    """The 1-form of a piecewise-linear ambient vector field: ``c_e = ∫_e u · dl``, which is
+    ``(u_tail + u_head) / 2 · (p_head − p_tail)`` for ``u`` linear along the edge (the interpolation
+    Π of Hiptmair & Xu, "Nodal auxiliary space preconditioning in H(curl) and H(div) spaces",
+    SIAM J. Numer. Anal. 45(6), 2007).
+
+    Returns
+    -------
+    (e, 3n) CSR matrix acting on ``u.ravel()`` for ``u`` (n, 3) in scene units per scene unit of
+    ``c`` (so that the product is dimensionless, as a 1-form is).
+    """
+    from scipy import sparse
+
+    tangent = mesh.points[mesh.edges[:, 1]] - mesh.points[mesh.edges[:, 0]]
+    columns = 3 * mesh.edges[:, :, None] + np.arange(3)                       # (e, 2, 3)
+    values = np.broadcast_to(0.5 * tangent[:, None, :], columns.shape)
+    rows = np.repeat(np.arange(mesh.n_edges), 6)
+    return sparse.csr_matrix((values.ravel(), (rows, columns.ravel())),
+                             shape=(mesh.n_edges, 3 * mesh.n_points))
+
 @dataclass(frozen=True)
 class Incidence:
     """A signed incidence matrix (``shape``, entries ``signs`` at ``(rows, cols)``) applied with numpy."""

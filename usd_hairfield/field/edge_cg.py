@@ -1,23 +1,25 @@
-"""Equation 1 with edge constraints: flexible CG preconditioned by M's inverse in the split's terms.
+"""Equation 1 with edge constraints: flexible CG, preconditioned by M's inverse in the split's terms
+or, on large spheres and discs, by piecewise-linear vector fields (an auxiliary-space preconditioner).
 
-Started from the split's solution of the vertex and triangle constraints; its iteration count does
+Started from the split's solution of the vertex (and triangle) constraints; its iteration count does
 not grow with the resolution (see :func:`edge_cg`). When it is used: :mod:`usd_hairfield.field.solve`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
 from ..mesh.topology import TriMesh
-from . import equation1, split
+from . import dec, equation1, split
 from .constraints import FieldConstraints
 from .harmonic import harmonic_basis, harmonic_form_count
 from .multigrid import MAX_CG_ITERATIONS, warn_unconverged
 from .split import SOLVE_THREADS, remove_group_means
 
-#: Relative residual of the scalar solves inside the preconditioner: looser costs more outer
+#: Relative residual of the scalar solves inside the split preconditioner: looser costs more outer
 #: iterations than it saves in inner ones (1e-1 takes 19 where 1e-2 takes 11, for as many multigrid
 #: cycles in all; 3e-2 saved cycles on a 123k-edge sphere but not on a 492k-edge one).
 INNER_RTOL = 1e-2
@@ -33,10 +35,59 @@ EDGE_CG_START_RTOL = 1e-4
 #: The preconditioner solves the harmonic forms exactly up to this many of them (finding each costs
 #: two scalar solves); beyond it they are left to the iteration.
 MAX_HARMONIC_FORMS = 16
+#: Weight of the Jacobi part of the vector-field preconditioner (``weight / diag A``). On a level-5
+#: icosphere with every constraint kind 0.5 took 23 outer iterations, 0.8 20, 1.0 19 but stopped 7
+#: times further from the direct solve (1.7e-5 against 2.5e-6, relative), 1.3 21.
+VECTOR_JACOBI_WEIGHT = 0.8
 
 
 def edge_cg(mesh: TriMesh, constraints: FieldConstraints, dense: bool = False) -> tuple[np.ndarray, int]:
     """Equation 1 with edge constraints: ``(one_form, iterations)``.
+
+    Spheres and discs (no harmonic form) without ``dense`` take :func:`vector_field_cg`, which needs
+    no triangle problem; the others :func:`split_cg`.
+    """
+    if dense or harmonic_form_count(mesh):
+        return split_cg(mesh, constraints, dense)
+    return vector_field_cg(mesh, constraints)
+
+
+def vector_field_cg(mesh: TriMesh, constraints: FieldConstraints) -> tuple[np.ndarray, int]:
+    """Equation 1 with edge constraints on a mesh without harmonic forms: ``(one_form, iterations)``.
+
+    Hiptmair–Xu auxiliary-space preconditioning (SIAM J. Numer. Anal. 45(6), 2007): M is a Hodge
+    Laplacian on 1-forms, spectrally close to the vector Laplacian of the field's three ambient
+    components, so ``P = w diag(A)⁻¹ + Π V Πᵀ`` with Π the 1-form of a piecewise-linear vector field
+    (:func:`dec.vector_one_form`, (e, 3n)) and V one V-cycle of the cotangent Laplacian L per component.
+    The Jacobi part takes the oscillating 1-forms Π cannot make (the edges' penalty among them, on
+    A's diagonal), the V-cycles the smooth ones. P is a fixed linear map, one vertex hierarchy serves
+    it and the start, and no triangle problem is built: where the split preconditioner takes 6–7
+    outer iterations of two L and two triangle solves each (~19 V-cycles), this takes about 20 of
+    three V-cycles, also flat in the resolution. The start is the split of the vertex constraints
+    alone: the CG makes the vortices' part too.
+    """
+    with ThreadPoolExecutor(1) as background:
+        # Equation 1's operator is built while the vertex problem is (the products release the GIL).
+        operator = background.submit(equation1.operator, mesh, constraints, False)
+        problems = split.scalar_problems(mesh, with_triangles=False, dense=False)
+        Pi = dec.vector_one_form(mesh)
+        A, diagonal, rhs = operator.result()
+    vertex_only = dataclasses.replace(constraints, triangle=np.zeros_like(constraints.triangle))
+    x = split.split_one_form(mesh, vertex_only, problems, EDGE_CG_START_RTOL)
+    PiT, jacobi, n = Pi.T.tocsr(), VECTOR_JACOBI_WEIGHT / diagonal, mesh.n_points
+
+    def precondition(r: np.ndarray) -> np.ndarray:
+        # One component after the other: the V-cycles share the hierarchy's coarse LU, and scipy's
+        # lu_solve on one factorisation from two threads at once sometimes returns wrong values.
+        u = (PiT @ r).reshape(n, 3)
+        u = np.column_stack([problems.solve_vertex.v_cycle(u[:, k]) for k in range(3)])
+        return jacobi * r + Pi @ u.ravel()
+
+    return _flexible_cg(A, rhs, x, precondition)
+
+
+def split_cg(mesh: TriMesh, constraints: FieldConstraints, dense: bool = False) -> tuple[np.ndarray, int]:
+    """Equation 1 with edge constraints, preconditioned in the split's terms: ``(one_form, iterations)``.
 
     The preconditioner is M's own inverse in the split's terms, plus Jacobi for what the split
     misses (degenerate triangles, clamped cot weights, harmonic forms beyond ``MAX_HARMONIC_FORMS``;

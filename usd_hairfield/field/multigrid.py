@@ -34,7 +34,8 @@ class GroundedSolver:
 
     ``solver(rhs, rtol) -> x``: CG preconditioned by a multigrid V-cycle, in single precision from
     ``SINGLE_PRECISION_RTOL`` up (the hierarchy's float32 copy is made on the first such solve);
-    ``iterations`` is the CG's count of the last solve (what the tests hold to).
+    ``iterations`` is the CG's count of the last solve (what the tests hold to). ``v_cycle(rhs)``
+    is one single-precision V-cycle alone (a preconditioner's fixed approximate inverse).
     """
 
     def __init__(self, A: sparse.csr_matrix, ground: np.ndarray, points: np.ndarray, spacing: float):
@@ -52,21 +53,32 @@ class GroundedSolver:
         self.iterations = 0
 
     def __call__(self, rhs: np.ndarray, rtol: float) -> np.ndarray:
-        from scipy.sparse.linalg import LinearOperator, cg
+        from scipy.sparse.linalg import cg
 
         if rtol < SINGLE_PRECISION_RTOL:
             (matrix, precondition), dtype = self._double, np.float64
         else:
-            if self._single is None:
-                self._single = (self.matrix.astype(np.float32), LinearOperator(
-                    self.matrix.shape, matvec=_v_cycle(*self._hierarchy, np.float32), dtype=np.float32))
-            (matrix, precondition), dtype = self._single, np.float32
+            (matrix, precondition), dtype = self._single_precision(), np.float32
         count = [0]
         x, info = cg(matrix, np.asarray(rhs, dtype), rtol=rtol, maxiter=MAX_CG_ITERATIONS, M=precondition,
                      callback=lambda _: count.__setitem__(0, count[0] + 1))
         self.iterations = count[0]
         warn_unconverged(info)
         return x.astype(np.float64, copy=False)
+
+    def v_cycle(self, rhs: np.ndarray) -> np.ndarray:
+        """(k,) one single-precision V-cycle for ``rhs`` (k,): a fixed symmetric positive definite
+        approximation of the grounded matrix's inverse, the same linear map at every call."""
+        return self._single_precision()[1].matvec(np.asarray(rhs, np.float32)).astype(np.float64)
+
+    def _single_precision(self) -> tuple:
+        """``(matrix, V-cycle)`` in float32, made on first use."""
+        from scipy.sparse.linalg import LinearOperator
+
+        if self._single is None:
+            self._single = (self.matrix.astype(np.float32), LinearOperator(
+                self.matrix.shape, matvec=_v_cycle(*self._hierarchy, np.float32), dtype=np.float32))
+        return self._single
 
 
 def _hierarchy(A: sparse.csr_matrix, points: np.ndarray, spacing: float) -> tuple[list, tuple]:
