@@ -28,7 +28,7 @@ def directions(mesh, one_form):
 
 def test_every_kind_takes_few_outer_iterations_of_three_v_cycles(monkeypatch):
     # The vector-field preconditioner: one scalar solve (the start's) and three V-cycles an iteration
-    # (one per ambient component), no triangle problem; 22 iterations at levels 5 to 8.
+    # (one per ambient component), no triangle problem; 22–23 iterations at levels 5 to 8.
     mesh = icosphere(6)
     constraints = every_kind(mesh)
     solves, cycles = [], []

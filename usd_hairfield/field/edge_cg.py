@@ -62,9 +62,11 @@ def vector_field_cg(mesh: TriMesh, constraints: FieldConstraints) -> tuple[np.nd
     The Jacobi part takes the oscillating 1-forms Π cannot make (the edges' penalty among them, on
     A's diagonal), the V-cycles the smooth ones. P is a fixed linear map, one vertex hierarchy serves
     it and the start, and no triangle problem is built: where the split preconditioner takes 6–7
-    outer iterations of two L and two triangle solves each (~19 V-cycles), this takes about 20 of
-    three V-cycles, also flat in the resolution. The start is the split of the vertex constraints
-    alone: the CG makes the vortices' part too.
+    outer iterations of two L and two triangle solves each (~19 V-cycles), this takes 22–23 of
+    three V-cycles on spheres from 30k to 2M edges. The start is the split of the vertex constraints
+    alone: the CG makes the vortices' part too. Needle-thin strips are its weak spot (a closed plate
+    0.3 % thick took 97 iterations, the split preconditioner 6): the Jacobi part suits shape-regular
+    triangles.
     """
     with ThreadPoolExecutor(1) as background:
         # Equation 1's operator is built while the vertex problem is (the products release the GIL).
