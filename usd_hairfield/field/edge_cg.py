@@ -23,7 +23,8 @@ from .split import SOLVE_THREADS, remove_group_means
 #: iterations than it saves in inner ones (1e-1 takes 19 where 1e-2 takes 11, for as many multigrid
 #: cycles in all; 3e-2 saved cycles on a 123k-edge sphere but not on a 492k-edge one).
 INNER_RTOL = 1e-2
-#: Relative residual of the CG itself. Against the CG run to 1e-10, on spheres with every constraint
+#: Relative residual of the CG itself (figures of the split preconditioner; the vector one's are in
+#: :func:`vector_field_cg`). Against the CG run to 1e-10, on spheres with every constraint
 #: kind (a source, a sink, a vortex, the equator line) the directions differ by 0.002° / 0.003°
 #: (median) and 0.04° / 0.23° (max) at 123k / 492k edges, invisible in a coat, for 6 outer iterations
 #: at both sizes. 1e-5 takes 5 but moves directions by up to 0.8° at 492k edges, 5° at 2M.
@@ -63,7 +64,8 @@ def vector_field_cg(mesh: TriMesh, constraints: FieldConstraints) -> tuple[np.nd
     A's diagonal), the V-cycles the smooth ones. P is a fixed linear map, one vertex hierarchy serves
     it and the start, and no triangle problem is built: where the split preconditioner takes 6–7
     outer iterations of two L and two triangle solves each (~19 V-cycles), this takes 22–23 of
-    three V-cycles on spheres from 30k to 2M edges. The start is the split of the vertex constraints
+    three V-cycles on spheres from 30k to 2M edges, its directions within 0.0004° (median) and
+    0.006° (max) of the direct solve at 123k edges. The start is the split of the vertex constraints
     alone: the CG makes the vortices' part too. Needle-thin strips are its weak spot (a closed plate
     0.3 % thick took 97 iterations, the split preconditioner 6): the Jacobi part suits shape-regular
     triangles.
