@@ -6,7 +6,7 @@ Work is counted in outer iterations and scalar (multigrid) solves, never in seco
 import numpy as np
 import pytest
 
-from meshes import equator_edges, grid_plane, icosphere
+from meshes import equator_edges, folded_sheet, grid_plane, icosphere, thin_plate, two_shells
 from test_field_solve import angles, constraints_for, poles, random_points
 from usd_hairfield.field import edge_cg, equation1, interpolate_field, multigrid, split
 
@@ -61,6 +61,37 @@ def test_the_split_preconditioner_takes_few_outer_iterations_and_scalar_solves(m
     reference = edge_cg.edge_cg(mesh, constraints)[0]
     difference = angles(directions(mesh, one_form), directions(mesh, reference))
     assert np.median(difference) < 0.01 and difference.max() < 0.5
+
+
+def sheet_kinds(mesh):
+    """A source and a sink at opposite corners of a sheet's bounding box, a vortex near one corner
+    and a line of edges across the middle (|y - mid| small, running along x) at W = 10."""
+    p, e = mesh.points, mesh.edges
+    diagonal = p[:, 0] + p[:, 1]
+    vertex = np.zeros(len(p))
+    vertex[np.argmin(diagonal)], vertex[np.argmax(diagonal)] = 1.0, -1.0
+    centre = p[mesh.triangles].mean(axis=1)
+    triangle = np.zeros(len(mesh.triangles))
+    triangle[np.argmin(((centre[:, :2] - 0.3) ** 2).sum(axis=1))] = 1.0
+    middle, tangent = p[e].mean(axis=1), p[e[:, 1]] - p[e[:, 0]]
+    on = (np.abs(middle[:, 1] - np.median(p[:, 1])) < 0.01) & (np.abs(tangent[:, 0]) > 0.5 * np.linalg.norm(tangent, axis=1))
+    return constraints_for(mesh, vertex=vertex, triangle=triangle, edge_weight=10.0 * on,
+                           edge_value=on * np.sign(tangent[:, 0]))
+
+
+@pytest.mark.parametrize("mesh, vector", [
+    (lambda: two_shells(4), True),                 # well-shaped: the vector-field preconditioner
+    (lambda: folded_sheet(32), False),             # grids of right triangles: the split one
+    (lambda: thin_plate(32), False),
+], ids=["shells-0.3%-apart", "folded-sheet", "thin-plate"])
+def test_every_kind_on_close_shells_folds_and_thin_plates_takes_few_iterations(mesh, vector):
+    # The vector-field preconditioner took 416 iterations on a 128 x 128 folded sheet and 586 on a
+    # plate 0.3 % thick, where the split one takes 12 and 24: meshes with cot weights under the
+    # clamp take the split.
+    mesh = mesh()
+    assert edge_cg.well_shaped(mesh) is vector
+    _, iterations = edge_cg.edge_cg(mesh, sheet_kinds(mesh))
+    assert iterations <= (30 if vector else 25)
 
 
 def test_every_kind_matches_the_direct_solve():

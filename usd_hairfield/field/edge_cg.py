@@ -12,6 +12,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from ..mesh import geometry
 from ..mesh.topology import TriMesh
 from . import dec, equation1, split
 from .constraints import FieldConstraints
@@ -45,12 +46,25 @@ VECTOR_JACOBI_WEIGHT = 0.8
 def edge_cg(mesh: TriMesh, constraints: FieldConstraints, dense: bool = False) -> tuple[np.ndarray, int]:
     """Equation 1 with edge constraints: ``(one_form, iterations)``.
 
-    Spheres and discs (no harmonic form) without ``dense`` take :func:`vector_field_cg`, which needs
-    no triangle problem; the others :func:`split_cg`.
+    Spheres and discs (no harmonic form) of well-shaped triangles (:func:`well_shaped`) without
+    ``dense`` take :func:`vector_field_cg`, which needs no triangle problem; the others :func:`split_cg`.
     """
-    if dense or harmonic_form_count(mesh):
+    if dense or harmonic_form_count(mesh) or not well_shaped(mesh):
         return split_cg(mesh, constraints, dense)
     return vector_field_cg(mesh, constraints)
+
+
+def well_shaped(mesh: TriMesh) -> bool:
+    """Whether every triangle is valid and every edge's cot weight ⋆1 lies above the split's clamp
+    (:func:`split.clamped_inverse_star1`): the meshes whose A the vector-field preconditioner's
+    Jacobi part suits. A grid of right triangles (⋆1 = 0 on its diagonals) is not: with every
+    constraint kind a 128 × 128 sheet folded back on itself took 416 of its iterations against 12
+    of the split's, a closed plate 0.3 % thick 586 against 24 (a thick one 82 against 22), while
+    two icosphere shells 0.3 % apart took 25 against 6, at half the split's time."""
+    areas = geometry.triangle_areas(mesh)
+    valid = geometry.valid_triangles(mesh, areas)
+    star1 = dec.star1(mesh, valid)
+    return bool(valid.all() and np.all(star1 * split.clamped_inverse_star1(star1) > 1.0 - 1e-9))
 
 
 def vector_field_cg(mesh: TriMesh, constraints: FieldConstraints) -> tuple[np.ndarray, int]:
