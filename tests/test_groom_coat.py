@@ -8,6 +8,7 @@ from meshes import grid_plane, uv_sphere
 from usd_hairfield.groom.shapes import LAID_SEGMENTS
 from usd_hairfield.groom import (MOUSE_REGION_DENSITY, CoatRequest, Region, grow_chunk, grow_coat,
                                  plan_coat, summarize_coat)
+from usd_hairfield.groom.coat import Coat, most_points
 from usd_hairfield.mesh.geometry import normalize_rows, triangle_areas, vertex_normals
 from usd_hairfield.mesh.topology import build_trimesh
 
@@ -178,6 +179,24 @@ def test_rerun_is_identical_and_chunking_does_not_matter(mouse):
     assert np.concatenate([p.root_direction for p in parts]).tobytes() == coat.root_direction.tobytes()
     other = plan_coat(mesh, field, CoatRequest(mm_per_unit=1.0, regions=request.regions, seed=8))
     assert not np.array_equal(other.root_barycentric[:100], plan.root_barycentric[:100])
+
+
+def test_blocks_of_any_size_fill_the_same_chunk_within_its_bound_of_points(mouse):
+    mesh, field, request, plan, coat = mouse
+    small = grow_chunk(mesh, field, plan, 0, plan.n_hairs, block=1000)
+    for name in ("points", "widths", "curve_vertex_counts", "type_id", "root_triangle",
+                 "root_barycentric", "root_direction", "region_id"):
+        assert getattr(small, name).tobytes() == getattr(coat, name).tobytes(), name
+    most = np.array([most_points(t) for t in plan.types])
+    assert np.all(coat.curve_vertex_counts <= most[coat.type_id])
+    # Streamlines are the longest hairs: under gravity every hair is one.
+    fallen = plan_coat(mesh, field, CoatRequest(mm_per_unit=1.0, regions=request.regions, count=500,
+                                                gravity=1.0))
+    laid = grow_chunk(mesh, field, fallen, 0, fallen.n_hairs)
+    assert np.all(laid.curve_vertex_counts <= most[laid.type_id])
+    assert np.any(laid.curve_vertex_counts == most[laid.type_id])   # the bound is reached
+    with pytest.raises(ValueError, match="hairs"):
+        Coat.filled([coat], coat.n_hairs + 1, len(coat.points))
 
 
 def test_explicit_count_spreads_in_proportion_to_density(mouse):

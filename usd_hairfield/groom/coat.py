@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import threading
 import weakref
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -18,9 +18,9 @@ import numpy as np
 from ..errors import InputError
 from ..mesh.geometry import normalize_rows, project_to_tangent, row_norms, triangle_areas, vertex_normals
 from ..mesh.topology import TriMesh
-from ..ragged import ragged_arange
 from ..schema import tokens
 from .budget import capped_hairs, check_budget, estimate_hairs
+from .grown import Coat
 from .density import density_field
 from .follicles import follicle_roots
 from .presets import HairType, resolve_types, straight_type
@@ -30,7 +30,8 @@ from .roots import blue_noise_roots, white_noise_roots
 from .sampling import allocate
 from .reach import ReachTable, face_lean, reach_table
 from .clearance import FaceGrid, face_grid
-from .shapes import GROW_BLOCK, LAID_SEGMENTS, PIECE_JITTER, SIZE_CUT, TypeTable, grow_shapes
+from .shapes import (GROW_BLOCK, LAID_SEGMENTS, PIECE_JITTER, SIZE_CUT, TypeTable, grow_shapes,
+                     hair_point_counts)
 from .skin import skin_walk
 from .streamlines import Skin, checked_length, walk_moves
 
@@ -89,64 +90,6 @@ class CoatPlan:
     @property
     def region_names(self) -> tuple[str, ...]:
         return tuple(r.name for r in self.request.regions)
-
-
-@dataclass(frozen=True, eq=False)
-class Coat:
-    """One chunk of hairs, everything mesh-local.
-
-    Attributes
-    ----------
-    points : (P, 3) float32 curve points, scene units; each hair's first point is its root.
-    curve_vertex_counts : (h,) int32 points per hair.
-    widths : (P,) float32 hair diameter at every point, scene units.
-    type_id : (h,) int32 index into ``type_names``; type_names : tuple of str;
-    type_colors : (T, 3) float32 display colours.
-    root_triangle : (h,) int64 index into ``mesh.triangles``.
-    root_barycentric : (h, 3) float64 weights for the corners of ``mesh.triangles[root_triangle]``.
-    root_direction : (h, 3) float32 unit tangent field direction at the root.
-    region_id : (h,) int32 index into ``region_names``, -1 for none; region_names : tuple of str.
-    """
-
-    points: np.ndarray
-    curve_vertex_counts: np.ndarray
-    widths: np.ndarray
-    type_id: np.ndarray
-    type_names: tuple[str, ...]
-    type_colors: np.ndarray
-    root_triangle: np.ndarray
-    root_barycentric: np.ndarray
-    root_direction: np.ndarray
-    region_id: np.ndarray
-    region_names: tuple[str, ...]
-
-    @property
-    def n_hairs(self) -> int:
-        return len(self.curve_vertex_counts)
-
-    def select(self, local: np.ndarray) -> "Coat":
-        """The hairs ``local`` ((k,) ascending indices into this chunk), with their points."""
-        counts = self.curve_vertex_counts
-        first = np.cumsum(counts, dtype=np.int64) - counts
-        run, offset = ragged_arange(counts[local])
-        points = first[local][run] + offset
-        return replace(self, **{name: getattr(self, name)[points if name in _POINT_FIELDS else local]
-                                for name in _OWN_FIELDS})
-
-    @staticmethod
-    def join(coats: list["Coat"]) -> "Coat":
-        """One coat of consecutive pieces of the same plan, in their order."""
-        if len(coats) == 1:
-            return coats[0]
-        return replace(coats[0], **{name: np.concatenate([getattr(c, name) for c in coats])
-                                    for name in _OWN_FIELDS})
-
-
-#: Fields of a :class:`Coat` with one value per curve point; the others of ``_OWN_FIELDS`` have one
-#: per hair, and the names and colours are the plan's, shared by every piece.
-_POINT_FIELDS = ("points", "widths")
-_OWN_FIELDS = tuple(name for name in Coat.__dataclass_fields__
-                    if name not in ("type_names", "type_colors", "region_names"))
 
 
 def plan_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -> CoatPlan:
@@ -244,12 +187,29 @@ def allocate_types(types: tuple[HairType, ...], region_id: np.ndarray, region_na
     return type_id
 
 
-def grow_chunk(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, start: int, stop: int) -> Coat:
-    """The curves of hairs ``[start, stop)`` of the plan (grown :data:`GROW_BLOCK` at a time)."""
+def grow_chunk(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, start: int, stop: int,
+               block: int = GROW_BLOCK, mapper=map) -> Coat:
+    """The curves of hairs ``[start, stop)`` of the plan, grown ``block`` hairs at a time.
+
+    ``mapper`` grows the blocks: ``map``, or a thread pool's ``map`` (numpy releases the GIL on the
+    shapes' large array operations); either gives them back in order, and each is copied into the
+    chunk's arrays as it comes (:meth:`Coat.filled`).
+    """
     start = max(0, int(start))
     stop = max(start, min(plan.n_hairs, int(stop)))
-    return Coat.join([grow_hairs(mesh, field, plan, np.arange(a, min(a + GROW_BLOCK, stop), dtype=np.int64))
-                      for a in range(start, max(stop, start + 1), GROW_BLOCK)])
+    blocks = [np.arange(a, min(a + block, stop), dtype=np.int64)
+              for a in range(start, max(stop, start + 1), block)]
+    most = np.array([most_points(t) for t in plan.types], dtype=np.int64)
+    return Coat.filled(mapper(lambda index: grow_hairs(mesh, field, plan, index), blocks), stop - start,
+                       int(most[plan.type_id[start:stop]].sum()))
+
+
+def most_points(hair_type: HairType) -> int:
+    """The most curve points a hair of this type can have: a streamline's, of the number of pieces
+    (bends + 1, the bends drawn between ``bends`` and ``bends_max``) that needs the most."""
+    fewest, most = sorted((int(hair_type.bends), int(hair_type.bends_max)))
+    pieces = np.arange(fewest, most + 1) + 1
+    return int(hair_point_counts(pieces, np.ones(len(pieces), dtype=bool)).max())
 
 
 def grow_hairs(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, index: np.ndarray) -> Coat:
