@@ -1,12 +1,14 @@
 """The work split over forked processes and threads: results in order, inputs inherited, errors raised."""
 
+import functools
 import os
 import threading
+import weakref
 
 import pytest
 
 from usd_hairfield.errors import InputError
-from usd_hairfield.pipeline.parallel import cut_range, forked_imap, parallel_map
+from usd_hairfield.pipeline.parallel import ahead, cut_range, forked_imap, parallel_map
 
 
 def test_forked_results_come_back_in_order_from_other_processes():
@@ -43,3 +45,21 @@ def test_cut_range_covers_the_range_once():
     pieces = cut_range(10, 17, 3)
     assert pieces[0][0] == 10 and pieces[-1][1] == 17
     assert all(a[1] == b[0] for a, b in zip(pieces, pieces[1:])) and len(pieces) == 3
+
+
+def test_ahead_computes_the_next_item_in_a_thread_and_lets_the_function_go_before_the_last():
+    class Plan:
+        """Stands for a coat's plan: what the function holds."""
+
+    plan = Plan()
+    gone = weakref.ref(plan)
+    results = ahead(functools.partial(lambda plan, a, b: (a + b, threading.get_ident()), plan),
+                    [(0, 1), (1, 2), (2, 3)])
+    del plan
+    first, second = next(results), next(results)
+    assert (first[0], second[0]) == (1, 3)
+    assert first[1] != threading.get_ident()            # grown beside the caller
+    assert gone() is not None                            # the last item is still to come
+    assert next(results)[0] == 5
+    assert gone() is None                                # gone before the last result is used
+    assert list(results) == [] and list(ahead(abs, [])) == []

@@ -6,7 +6,9 @@ order, so the bytes written never depend on ``--jobs`` or on how a coat is cut i
 
 from __future__ import annotations
 
+import functools
 import os
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -43,15 +45,26 @@ def parallel_map(function, items: list, jobs: int) -> list:
 
 
 def grow_chunks(mesh, tangent_field, plan, ranges: list[tuple[int, int]], jobs: int, runner=None):
-    """Yield the coat chunk of every ``(start, stop)`` range, in order, one at a time.
+    """An iterator of the coat chunk of every ``(start, stop)`` range, in order, one at a time,
+    grown as it is asked for.
 
     With a ``runner`` (:class:`.distributed.DaskRunner`) every chunk grows as a task on its
     workers, which get the mesh, field and plan once. Else, with ``jobs`` > 1, the chunks grow in
     forked worker processes. Either way a single large range is cut into as many pieces as there
-    are workers, grown side by side and joined. In one process each chunk's blocks grow in
-    :data:`GROW_THREADS` threads: numpy releases the GIL on the large array operations of the
-    shapes, so the cores share the work without copying anything.
+    are workers, grown side by side and joined. In one process the next chunk grows in a thread
+    while the caller writes the one before (:func:`ahead`), its blocks in :data:`GROW_THREADS`
+    threads: numpy releases the GIL on the large array operations of the shapes, so the cores
+    share the work without copying anything. There only the iterator holds the plan, and it lets
+    the plan go once the last chunk has grown.
     """
+    hairs = sum(stop - start for start, stop in ranges)
+    if runner is None and (jobs <= 1 or hairs < MIN_PARALLEL_HAIRS):
+        return ahead(functools.partial(_grow_threaded, mesh, tangent_field, plan), ranges)
+    return _grow_in_workers(mesh, tangent_field, plan, ranges, jobs, runner)
+
+
+def _grow_in_workers(mesh, tangent_field, plan, ranges: list[tuple[int, int]], jobs: int, runner):
+    """:func:`grow_chunks` on a runner's workers, or in ``jobs`` forked processes."""
     hairs = sum(stop - start for start, stop in ranges)
     if runner is not None:
         shared = runner.share((mesh, tangent_field, plan))
@@ -59,19 +72,32 @@ def grow_chunks(mesh, tangent_field, plan, ranges: list[tuple[int, int]], jobs: 
 
         def imap(pieces: list):
             return runner.imap(_grow_shared, [shared] * len(pieces), pieces)
-    elif jobs > 1 and hairs >= MIN_PARALLEL_HAIRS:
+    else:
         workers = jobs
 
         def imap(pieces: list):
             return forked_imap(lambda piece: grow_chunk(mesh, tangent_field, plan, *piece), pieces, jobs)
-    else:
-        for start, stop in ranges:
-            yield _grow_threaded(mesh, tangent_field, plan, start, stop)
-        return
     if len(ranges) == 1 and workers > 1 and hairs >= MIN_PARALLEL_HAIRS:
         yield Coat.join(list(imap(cut_range(*ranges[0], workers))))
     else:
         yield from imap(ranges)
+
+
+def ahead(function, items: list[tuple]):
+    """Yield ``function(*item)`` for every item, in order, the next one computed in a thread while
+    the caller uses the one before; ``function`` (and what it holds) is gone by the time the last
+    result is yielded."""
+    if not items:
+        return
+    with ThreadPoolExecutor(1) as thread:
+        coming = thread.submit(function, *items[0])
+        for item in items[1:]:
+            done, coming = coming.result(), thread.submit(function, *item)
+            yield done
+            del done
+        del function
+        last = coming.result()
+    yield last                                  # the thread has ended: nothing holds the function
 
 
 def _grow_shared(shared: tuple, piece: tuple[int, int]):
@@ -138,14 +164,10 @@ def cut_range(start: int, stop: int, parts: int) -> list[tuple[int, int]]:
 
 def _grow_threaded(mesh, tangent_field, plan, start: int, stop: int):
     """One chunk grown by :data:`GROW_THREADS` threads taking its blocks of ``GROW_BLOCK`` hairs
-    in turn, joined once."""
+    in turn."""
     if GROW_THREADS <= 1 or stop - start < MIN_THREADED_HAIRS:
         return grow_chunk(mesh, tangent_field, plan, start, stop)
-    from concurrent.futures import ThreadPoolExecutor
-
     # At least one block per thread: a chunk of fewer than two blocks is halved.
-    step = min(GROW_BLOCK, -(-(stop - start) // GROW_THREADS))
-    blocks = [(a, min(a + step, stop)) for a in range(start, stop, step)]
+    block = min(GROW_BLOCK, -(-(stop - start) // GROW_THREADS))
     with ThreadPoolExecutor(GROW_THREADS) as threads:
-        return Coat.join(list(threads.map(lambda block: grow_chunk(mesh, tangent_field, plan, *block),
-                                          blocks)))
+        return grow_chunk(mesh, tangent_field, plan, start, stop, block, threads.map)

@@ -69,17 +69,21 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
         results = []
         with Progress(sum(mesh.plan.n_hairs for mesh in solved) or 1, "usdhair: grooming",
                       enabled=opts.progress) as bar:
-            for job, mesh in zip(mesh_jobs, solved):
-                for message in mesh.warnings:
+            for job in mesh_jobs:
+                # Only the growing chunks hold the mesh's plan from here: it goes once the last
+                # has grown, before that chunk is written.
+                mesh = solved.pop(0)
+                hairs, warnings = int(mesh.plan.n_hairs), mesh.warnings
+                for message in warnings:
                     log.warning(message)
                 mesh_hair = _mesh_hair(job, mesh, opts, jobs, hair_path, bar, tasks if opts.scheduler else None)
+                del mesh
                 authored = author_hair(stage, mesh_hair, motion)
                 new_files.extend(authored.new_files)
                 for message in authored.warnings:
                     log.warning(message)
-                results.append(MeshResult(job.prim_path, authored.xform_path, int(mesh.plan.n_hairs),
-                                          authored.hairs_per_type, mesh.warnings + authored.warnings,
-                                          authored.direction_map))
+                results.append(MeshResult(job.prim_path, authored.xform_path, hairs, authored.hairs_per_type,
+                                          warnings + authored.warnings, authored.direction_map))
         motion.finish()
         layers.save_layers(hair, input_path, hair_path, groomed_path)
     except BaseException as exc:
