@@ -8,6 +8,9 @@ from pxr import Gf, Sdf, Usd, UsdGeom, Vt
 from ..mesh.topology import TriMesh
 from ..schema import tokens
 
+#: Roots whose UV is computed at once (:func:`root_st`).
+ST_BLOCK = 65_536
+
 
 def root_binding(mesh: TriMesh, root_triangle: np.ndarray, root_barycentric: np.ndarray):
     """Roots in the authored mesh's terms.
@@ -18,11 +21,13 @@ def root_binding(mesh: TriMesh, root_triangle: np.ndarray, root_barycentric: np.
     corners : (h, 3) int32 mesh point indices of the root's triangle in the face's winding order.
     weights : (h, 3) float32 barycentric weights for those points.
     """
-    order = [0, 2, 1] if mesh.left_handed else [0, 1, 2]  # undo the flip of build_trimesh
-    face_vertices = mesh.tri_corner[root_triangle][:, order]
-    corners = mesh.face_vertex_indices[face_vertices].astype(np.int32)
-    weights = np.asarray(root_barycentric, dtype=np.float32)[:, order]
-    return mesh.tri_face[root_triangle].astype(np.int32), corners, weights
+    # np.take gathers rows several times faster than indexing with an array.
+    face_vertices = np.take(mesh.tri_corner, root_triangle, axis=0)
+    weights = np.asarray(root_barycentric, dtype=np.float32)
+    if mesh.left_handed:                                  # undo the flip of build_trimesh
+        face_vertices, weights = face_vertices[:, [0, 2, 1]], weights[:, [0, 2, 1]]
+    corners = np.take(mesh.face_vertex_indices, face_vertices).astype(np.int32)
+    return np.take(mesh.tri_face, root_triangle).astype(np.int32), corners, weights
 
 
 def curves_extent(points: np.ndarray, widths: np.ndarray) -> Vt.Vec3fArray:
@@ -72,20 +77,33 @@ def define_curves(stage: Usd.Stage, path: str, coat, mesh: TriMesh, *, st: np.nd
                      Vt.TokenArray(list(coat.type_names)), indices=type_id)
     _uniform_primvar(primvars, tokens.HAIR_TYPE_ID, Sdf.ValueTypeNames.IntArray, type_id)
     face, corners, weights = root_binding(mesh, coat.root_triangle, coat.root_barycentric)
-    _uniform_primvar(primvars, tokens.ROOT_FACE, Sdf.ValueTypeNames.IntArray, Vt.IntArray.FromNumpy(face))
-    _uniform_primvar(primvars, tokens.ROOT_TRIANGLE, Sdf.ValueTypeNames.Int3Array,
-                     Vt.Vec3iArray.FromNumpy(corners))
-    _uniform_primvar(primvars, tokens.ROOT_BARYCENTRIC, Sdf.ValueTypeNames.Float3Array,
-                     Vt.Vec3fArray.FromNumpy(weights))
+    # The layer's copies replace the numpy ones at once: a chunk's are not all held to the end.
+    face, corners, weights = (Vt.IntArray.FromNumpy(face), Vt.Vec3iArray.FromNumpy(corners),
+                              Vt.Vec3fArray.FromNumpy(weights))
+    _uniform_primvar(primvars, tokens.ROOT_FACE, Sdf.ValueTypeNames.IntArray, face)
+    _uniform_primvar(primvars, tokens.ROOT_TRIANGLE, Sdf.ValueTypeNames.Int3Array, corners)
+    _uniform_primvar(primvars, tokens.ROOT_BARYCENTRIC, Sdf.ValueTypeNames.Float3Array, weights)
     _uniform_primvar(primvars, tokens.ROOT_DIRECTION, Sdf.ValueTypeNames.Vector3fArray,
                      Vt.Vec3fArray.FromNumpy(np.asarray(coat.root_direction, np.float32)))
     _uniform_primvar(primvars, tokens.DISPLAY_COLOR, Sdf.ValueTypeNames.Color3fArray,
                      Vt.Vec3fArray.FromNumpy(np.asarray(coat.type_colors, dtype=np.float32)), indices=type_id)
     if st is not None:
-        root_st = np.einsum("hc,hcd->hd", coat.root_barycentric, st[coat.root_triangle]).astype(np.float32)
         _uniform_primvar(primvars, tokens.ST, Sdf.ValueTypeNames.TexCoord2fArray,
-                         Vt.Vec2fArray.FromNumpy(root_st))
+                         Vt.Vec2fArray.FromNumpy(root_st(st, coat.root_triangle, coat.root_barycentric)))
     return curves
+
+
+def root_st(st: np.ndarray, root_triangle: np.ndarray, root_barycentric: np.ndarray) -> np.ndarray:
+    """(h, 2) float32 UV of every root: ``st`` (m, 3, 2) at the corners of its triangle, weighted.
+
+    Computed :data:`ST_BLOCK` roots at a time: the corners' (h, 3, 2) float64 gathered at once
+    would be the largest temporary of writing a chunk.
+    """
+    out = np.empty((len(root_triangle), 2), dtype=np.float32)
+    for first in range(0, len(out), ST_BLOCK):
+        rows = slice(first, first + ST_BLOCK)
+        out[rows] = np.einsum("hc,hcd->hd", root_barycentric[rows], np.take(st, root_triangle[rows], axis=0))
+    return out
 
 
 def set_curve_points(curves: UsdGeom.BasisCurves, points: np.ndarray, widths: np.ndarray,
