@@ -53,7 +53,7 @@ def test_a_chunked_coat_costs_plan_and_layer_per_hair_plus_one_chunk(laid):
 def test_a_coat_below_one_chunk_holds_all_its_hairs_as_a_chunk():
     types = resolve_types("mouse")
     small = estimate_memory(1000, types)
-    assert small.chunk == pytest.approx(1000 * chunk_bytes(small.points_per_hair), rel=1e-6)
+    assert small.chunk == pytest.approx(1000 * chunk_bytes(small.points_per_hair), abs=1)  # to the byte
     assert small.total >= budget.RUNTIME_BYTES
 
 

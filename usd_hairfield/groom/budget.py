@@ -6,16 +6,16 @@ points per hair, :func:`.shapes.mean_points_per_hair`; the mouse preset drawn ha
 grown as streamlines ``P`` ≈ 11.7):
 
 * the runtime: the interpreter, numpy, USD, a small mesh and its field, :data:`RUNTIME_BYTES`;
-* the plan, for every hair: root triangle 8 + barycentric 24 + type 4 + region 4 = 40 bytes;
+* the plan, for every hair: root triangle 8 + barycentric 24 + type 4 + region 4 = 40 bytes (it
+  goes once the last chunk has grown, but is there while any chunk grows);
 * the hair layer being written, for every hair (it holds every chunk written until it is saved):
   points and widths 16·P + counts 4 + uniform primvars (type token 8, type id 4, face 4, triangle
   12, barycentric 12, direction 12, st 8) = 16·P + 64 bytes;
-* one chunk's :class:`~.coat.Coat` (points 12·P + widths 4·P + counts 4 + type 4 + root triangle 8
-  + barycentric 24 + direction 12 + region 4 = 16·P + 56 bytes a hair) while it is joined and
-  converted into the layer's arrays: its points and widths once more than the layer's copy (16·P)
-  and :data:`CHUNK_HAIR_BYTES` of per-hair arrays (the coat's 56 bytes a few times over, its
-  blocks' pieces and the joined arrays, and the uniform primvars being built), fitted to measured
-  peaks;
+* two chunks' :class:`~.grown.Coat` (points 12·P + widths 4·P + counts 4 + type 4 + root triangle
+  8 + barycentric 24 + direction 12 + region 4 = 16·P + 56 bytes a hair): the one being converted
+  into the layer's arrays and the next, growing meanwhile (each of its blocks copied into place as
+  it comes: no chunk is held twice), and :data:`CONVERT_HAIR_BYTES` a hair of the conversion's
+  temporaries (the roots' corners gathered as int64);
 * the growth's temporaries of the blocks grown at once (:data:`BLOCKS_AT_ONCE` blocks of
   :data:`GROW_BLOCK` hairs): the (hair, segment) grids and the streamlines' walk over the skin,
   :data:`BLOCK_BYTES_PER_SEGMENT` a segment;
@@ -53,9 +53,10 @@ CHUNK_HAIRS = 1_000_000
 BLOCKS_AT_ONCE = 2
 #: Bytes per hair of the plan (root triangle, barycentric, type, region).
 PLAN_BYTES = 40
-#: Bytes per hair of a chunk's per-hair arrays while it is joined and converted (besides its
-#: points and widths, 16·P).
-CHUNK_HAIR_BYTES = 340
+#: Bytes per hair of a :class:`~.grown.Coat` besides its points and widths (16·P).
+COAT_HAIR_BYTES = 56
+#: Bytes per hair of the temporaries of converting a chunk into the layer's arrays.
+CONVERT_HAIR_BYTES = 48
 #: Growth temporaries per segment of a hair of a block being grown.
 BLOCK_BYTES_PER_SEGMENT = 150
 #: Bytes of one (point, face) pair of a clearance query: indices, distances, vectors.
@@ -96,8 +97,9 @@ class MemoryEstimate:
 
 
 def chunk_bytes(points_per_hair: float) -> float:
-    """Bytes of one hair of the chunk being joined and converted: 16·P + :data:`CHUNK_HAIR_BYTES`."""
-    return 16.0 * points_per_hair + CHUNK_HAIR_BYTES
+    """Bytes of one hair of the chunks in memory, the one converted and the one growing:
+    2·(16·P + :data:`COAT_HAIR_BYTES`) + :data:`CONVERT_HAIR_BYTES`."""
+    return 2.0 * (16.0 * points_per_hair + COAT_HAIR_BYTES) + CONVERT_HAIR_BYTES
 
 
 def layer_bytes(points_per_hair: float) -> float:
