@@ -47,7 +47,7 @@ def test_a_chunked_coat_costs_plan_and_layer_per_hair_plus_one_chunk(laid):
              + BLOCKS_AT_ONCE * budget.GROW_BLOCK * ten.points_per_hair * budget.BLOCK_BYTES_PER_SEGMENT
              + BLOCKS_AT_ONCE * clearance.PAIRS_PER_BLOCK * budget.PAIR_BYTES)
     assert ten.total <= bound
-    assert ten.total < 0.5 * ten.hairs * (per_hair + chunk_bytes(ten.points_per_hair))
+    assert ten.total < 0.7 * ten.hairs * (per_hair + chunk_bytes(ten.points_per_hair))
 
 
 def test_a_coat_below_one_chunk_holds_all_its_hairs_as_a_chunk():

@@ -8,7 +8,7 @@ import weakref
 import pytest
 
 from usd_hairfield.errors import InputError
-from usd_hairfield.pipeline.parallel import ahead, cut_range, forked_imap, parallel_map
+from usd_hairfield.pipeline.parallel import cut_range, forked_imap, in_turn, parallel_map
 
 
 def test_forked_results_come_back_in_order_from_other_processes():
@@ -47,19 +47,18 @@ def test_cut_range_covers_the_range_once():
     assert all(a[1] == b[0] for a, b in zip(pieces, pieces[1:])) and len(pieces) == 3
 
 
-def test_ahead_computes_the_next_item_in_a_thread_and_lets_the_function_go_before_the_last():
+def test_in_turn_lets_the_function_go_before_the_last_result():
     class Plan:
         """Stands for a coat's plan: what the function holds."""
 
     plan = Plan()
     gone = weakref.ref(plan)
-    results = ahead(functools.partial(lambda plan, a, b: (a + b, threading.get_ident()), plan),
-                    [(0, 1), (1, 2), (2, 3)])
+    asked = []
+    results = in_turn(functools.partial(lambda plan, a, b: asked.append(a) or a + b, plan),
+                      [(0, 1), (1, 2), (2, 3)])
     del plan
-    first, second = next(results), next(results)
-    assert (first[0], second[0]) == (1, 3)
-    assert first[1] != threading.get_ident()            # grown beside the caller
-    assert gone() is not None                            # the last item is still to come
-    assert next(results)[0] == 5
-    assert gone() is None                                # gone before the last result is used
-    assert list(results) == [] and list(ahead(abs, [])) == []
+    assert next(results) == 1 and asked == [0]          # each grown when it is asked for
+    assert next(results) == 3 and gone() is not None    # the last item is still to come
+    assert next(results) == 5
+    assert gone() is None                               # gone before the last result is used
+    assert list(results) == [] and list(in_turn(abs, [])) == []

@@ -11,11 +11,11 @@ grown as streamlines ``P`` ≈ 11.7):
 * the hair layer being written, for every hair (it holds every chunk written until it is saved):
   points and widths 16·P + counts 4 + uniform primvars (type token 8, type id 4, face 4, triangle
   12, barycentric 12, direction 12, st 8) = 16·P + 64 bytes;
-* two chunks' :class:`~.grown.Coat` (points 12·P + widths 4·P + counts 4 + type 4 + root triangle
-  8 + barycentric 24 + direction 12 + region 4 = 16·P + 56 bytes a hair): the one being converted
-  into the layer's arrays and the next, growing meanwhile (each of its blocks copied into place as
-  it comes: no chunk is held twice), and :data:`CONVERT_HAIR_BYTES` a hair of the conversion's
-  temporaries (the roots' corners gathered as int64);
+* one chunk's :class:`~.grown.Coat` (points 12·P + widths 4·P + counts 4 + type 4 + root
+  triangle 8 + barycentric 24 + direction 12 + region 4 = 16·P + 56 bytes a hair; each of its
+  blocks is copied into place as it comes, so no chunk is held twice) and
+  :data:`CONVERT_HAIR_BYTES` a hair of the temporaries of converting it into the layer's arrays
+  (the roots' corners gathered as int64);
 * the growth's temporaries of the blocks grown at once (:data:`BLOCKS_AT_ONCE` blocks of
   :data:`GROW_BLOCK` hairs): the (hair, segment) grids and the streamlines' walk over the skin,
   :data:`BLOCK_BYTES_PER_SEGMENT` a segment;
@@ -97,9 +97,9 @@ class MemoryEstimate:
 
 
 def chunk_bytes(points_per_hair: float) -> float:
-    """Bytes of one hair of the chunks in memory, the one converted and the one growing:
-    2·(16·P + :data:`COAT_HAIR_BYTES`) + :data:`CONVERT_HAIR_BYTES`."""
-    return 2.0 * (16.0 * points_per_hair + COAT_HAIR_BYTES) + CONVERT_HAIR_BYTES
+    """Bytes of one hair of the chunk grown and converted: 16·P + :data:`COAT_HAIR_BYTES` +
+    :data:`CONVERT_HAIR_BYTES`."""
+    return 16.0 * points_per_hair + COAT_HAIR_BYTES + CONVERT_HAIR_BYTES
 
 
 def layer_bytes(points_per_hair: float) -> float:

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import functools
 import os
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -51,15 +50,16 @@ def grow_chunks(mesh, tangent_field, plan, ranges: list[tuple[int, int]], jobs: 
     With a ``runner`` (:class:`.distributed.DaskRunner`) every chunk grows as a task on its
     workers, which get the mesh, field and plan once. Else, with ``jobs`` > 1, the chunks grow in
     forked worker processes. Either way a single large range is cut into as many pieces as there
-    are workers, grown side by side and joined. In one process the next chunk grows in a thread
-    while the caller writes the one before (:func:`ahead`), its blocks in :data:`GROW_THREADS`
-    threads: numpy releases the GIL on the large array operations of the shapes, so the cores
-    share the work without copying anything. There only the iterator holds the plan, and it lets
-    the plan go once the last chunk has grown.
+    are workers, grown side by side and joined. In one process each chunk's blocks grow in
+    :data:`GROW_THREADS` threads: numpy releases the GIL on the large array operations of the
+    shapes, so the cores share the work without copying anything. There only the iterator holds
+    the plan, and it lets the plan go once the last chunk has grown (:func:`in_turn`). (Growing
+    the next chunk in a thread while the caller writes one was slower on two cores: the growth's
+    two threads already keep them busy, ``benchmarks/RESULTS.md``.)
     """
     hairs = sum(stop - start for start, stop in ranges)
     if runner is None and (jobs <= 1 or hairs < MIN_PARALLEL_HAIRS):
-        return ahead(functools.partial(_grow_threaded, mesh, tangent_field, plan), ranges)
+        return in_turn(functools.partial(_grow_threaded, mesh, tangent_field, plan), ranges)
     return _grow_in_workers(mesh, tangent_field, plan, ranges, jobs, runner)
 
 
@@ -83,21 +83,15 @@ def _grow_in_workers(mesh, tangent_field, plan, ranges: list[tuple[int, int]], j
         yield from imap(ranges)
 
 
-def ahead(function, items: list[tuple]):
-    """Yield ``function(*item)`` for every item, in order, the next one computed in a thread while
-    the caller uses the one before; ``function`` (and what it holds) is gone by the time the last
-    result is yielded."""
-    if not items:
-        return
-    with ThreadPoolExecutor(1) as thread:
-        coming = thread.submit(function, *items[0])
-        for item in items[1:]:
-            done, coming = coming.result(), thread.submit(function, *item)
-            yield done
-            del done
+def in_turn(function, items: list[tuple]):
+    """Yield ``function(*item)`` for every item, in order, each computed when it is asked for;
+    ``function`` (and what it holds) is gone by the time the last result is yielded."""
+    for item in items[:-1]:
+        yield function(*item)
+    if items:
+        last = function(*items[-1])
         del function
-        last = coming.result()
-    yield last                                  # the thread has ended: nothing holds the function
+        yield last
 
 
 def _grow_shared(shared: tuple, piece: tuple[int, int]):
@@ -167,6 +161,8 @@ def _grow_threaded(mesh, tangent_field, plan, start: int, stop: int):
     in turn."""
     if GROW_THREADS <= 1 or stop - start < MIN_THREADED_HAIRS:
         return grow_chunk(mesh, tangent_field, plan, start, stop)
+    from concurrent.futures import ThreadPoolExecutor
+
     # At least one block per thread: a chunk of fewer than two blocks is halved.
     block = min(GROW_BLOCK, -(-(stop - start) // GROW_THREADS))
     with ThreadPoolExecutor(GROW_THREADS) as threads:
