@@ -25,7 +25,7 @@ def test_character_at_mouse_density_is_refused_before_any_hair_is_allocated():
         tracemalloc.stop()
     n = estimate_hairs(body, request)
     # "At once" means from the mesh alone: not even one byte per hair was allocated before refusing
-    # (the plan alone would need 40 bytes per hair; the mesh's own arrays are about 3 MB).
+    # (the plan alone would need up to 36 bytes per hair; the mesh's own arrays are about 3 MB).
     assert peak < n
     assert n == pytest.approx(63.2 * 4 * np.pi * 500.0 ** 2, rel=0.01)
     message = str(caught.value)

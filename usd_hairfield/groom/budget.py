@@ -6,8 +6,10 @@ points per hair, :func:`.shapes.mean_points_per_hair`; the mouse preset drawn ha
 grown as streamlines ``P`` ≈ 11.7):
 
 * the runtime: the interpreter, numpy, USD, a small mesh and its field, :data:`RUNTIME_BYTES`;
-* the plan, for every hair: root triangle 8 + barycentric 24 + type 4 + region 4 = 40 bytes (it
-  goes once the last chunk has grown, but is there while any chunk grows);
+* the plan, for every hair: root triangle 4 + barycentric 24 + type 4 + region 4 = 36 bytes at
+  most (int16 where the mesh's triangles, the types or the regions are few enough,
+  :func:`.coat.narrow_index`; it goes once the last chunk has grown, but is there while any chunk
+  grows);
 * the hair layer being written, for every hair (it holds every chunk written until it is saved):
   points and widths 16·P + counts 4 + uniform primvars (type token 8, type id 4, face 4, triangle
   12, barycentric 12, direction 12, st 8) = 16·P + 64 bytes;
@@ -52,7 +54,7 @@ CHUNK_HAIRS = 1_000_000
 #: ``pipeline.parallel.GROW_THREADS``, at most 2).
 BLOCKS_AT_ONCE = 2
 #: Bytes per hair of the plan (root triangle, barycentric, type, region).
-PLAN_BYTES = 40
+PLAN_BYTES = 36
 #: Bytes per hair of a :class:`~.grown.Coat` besides its points and widths (16·P).
 COAT_HAIR_BYTES = 56
 #: Bytes per hair of the temporaries of converting a chunk into the layer's arrays.

@@ -56,10 +56,12 @@ class CoatPlan:
     ----------
     request : the request planned.
     types : the hair types (preset with overrides, or the control's single straight type).
-    root_triangle : (h,) int64 index into ``mesh.triangles``.
+    root_triangle : (h,) index into ``mesh.triangles``, int32 (int16 on a mesh that small).
     root_barycentric : (h, 3) float64 weights of that triangle's corners.
-    type_id : (h,) int32 index into ``types``.
-    region_id : (h,) int32 index into ``request.regions``, -1 for none.
+    type_id : (h,) int16 index into ``types``.
+    region_id : (h,) int16 index into ``request.regions``, -1 for none.
+    (The plan lives through the whole growth, so its indices are held narrow (:func:`narrow_index`),
+    at most 36 bytes a hair; each block widens its own rows to the :class:`Coat`'s types.)
     region_area_mm2 : (R + 1,) skin area of every region in mm², the last entry outside any region.
     salt : seeds the per-hair random numbers of the shapes.
     smooth_normals : (n, 3) vertex normals, for ``method="wind"`` (no field there).
@@ -136,7 +138,14 @@ def plan_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -
     normals = vertex_normals(mesh) if request.method == "wind" else None
     proxy = (proxy_subset(density, tri, bary, request.proxy_hairs, np.random.default_rng(proxy_seed))
              if request.proxy_hairs > 0 else None)
-    return CoatPlan(request, types, tri, bary, type_id, region_id, region_area, salt, normals, proxy, asked)
+    return CoatPlan(request, types, narrow_index(tri, len(mesh.triangles)), bary,
+                    narrow_index(type_id, len(types)), narrow_index(region_id, n_regions), region_area,
+                    salt, normals, proxy, asked)
+
+
+def narrow_index(index: np.ndarray, count: int) -> np.ndarray:
+    """``index`` (indices below ``count``, or -1) as int16 where ``count`` allows, else int32."""
+    return index.astype(np.int16 if count < np.iinfo(np.int16).max else np.int32)
 
 
 def streamline_shares(mesh: TriMesh, request: CoatRequest, types: tuple[HairType, ...]) -> np.ndarray:
@@ -216,7 +225,7 @@ def grow_hairs(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, index:
     """The curves of the plan's hairs ``index`` ((h,) int64, ascending), each as in any chunk."""
     request = plan.request
     # Rows are gathered by np.take: several times faster than fancy indexing, the same values.
-    tri = np.take(plan.root_triangle, index)
+    tri = np.take(plan.root_triangle, index).astype(np.int64)
     bary = np.take(plan.root_barycentric, index, axis=0)
     corners = np.take(mesh.triangles, tri, axis=0)
     root = np.einsum("ij,ijk->ik", bary, np.take(mesh.points, corners, axis=0))
@@ -228,7 +237,7 @@ def grow_hairs(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, index:
         # The field's directions are unit and tangent already: no second projection.
         normal = np.asarray(field.normals(mesh, tri, bary), dtype=np.float64)
         direction = np.asarray(field.directions(mesh, tri, bary, normals=normal), dtype=np.float64)
-    type_id = np.take(plan.type_id, index)
+    type_id = np.take(plan.type_id, index).astype(np.int32)
     table = TypeTable.of(plan.types, request.mm_per_unit, request.length_scale,
                          one_size=request.method == "field" and request.root_pattern == tokens.ROOT_PATTERN_FOLLICLES)
     lift = np.radians(request.lift_angle)
@@ -241,7 +250,7 @@ def grow_hairs(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, index:
                 type_names=plan.type_names,
                 type_colors=np.array([t.color for t in plan.types], dtype=np.float32),
                 root_triangle=tri, root_barycentric=bary,
-                root_direction=direction.astype(np.float32), region_id=np.take(plan.region_id, index),
+                root_direction=direction.astype(np.float32), region_id=np.take(plan.region_id, index).astype(np.int32),
                 region_names=plan.region_names)
 
 
