@@ -2,7 +2,7 @@
 
 The floors, lowest first (README, "How it works"):
 
-    0  errors, progress, ragged        ground helpers
+    0  errors, memo, progress, ragged  ground helpers
     1  schema/                         tokens, rules, plugin registration
     2  mesh/                           USD mesh → triangle mesh and its primvars
     3  field/                          DEC operators, Equation 1, Whitney interpolation
@@ -27,7 +27,7 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parent.parent / "usd_hairfield"
-FLOORS = {"errors": 0, "progress": 0, "ragged": 0, "schema": 1, "mesh": 2, "field": 3, "groom": 4,
+FLOORS = {"errors": 0, "memo": 0, "progress": 0, "ragged": 0, "schema": 1, "mesh": 2, "field": 3, "groom": 4,
           "io": 5, "validation": 6, "pipeline": 7, "authoring": 8, "tools": 8, "cli": 9, "__init__": 9}
 #: Stages that work on plain arrays: they never load USD or OpenImageIO (STYLE.md, "The house").
 ARRAY_STAGES = ("field", "groom")

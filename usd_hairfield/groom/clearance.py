@@ -16,12 +16,11 @@ cells cannot have crossed the skin from its start, which was outside, so it need
 
 from __future__ import annotations
 
-import threading
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..memo import PerObject
 from ..mesh.closest import closest_on_triangles
 from ..mesh.geometry import median_edge_length, normalize_rows, row_norms, triangle_normals
 from ..mesh.topology import TriMesh
@@ -267,8 +266,7 @@ def _low(grid: FaceGrid, q: np.ndarray, clearance: np.ndarray) -> tuple[np.ndarr
     return low, distance, closest[low] + clearance[low, None] * normal[low], normal[low]
 
 
-_GRIDS: "weakref.WeakKeyDictionary[TriMesh, dict]" = weakref.WeakKeyDictionary()
-_GRIDS_LOCK = threading.Lock()
+_GRIDS = PerObject()
 #: A grid answers through a finer one first where that one's cells are narrower by this factor.
 FINER_EDGES = 1.5
 #: The finer grids' cell widths, in median edges, finest first (on the long-haired mouse 1 and 2
@@ -279,16 +277,15 @@ FINER_WIDTHS = (1.0, 2.0)
 def face_grid(mesh: TriMesh, reach: float) -> FaceGrid:
     """The mesh's :class:`FaceGrid` for ``reach``, built once per mesh and reach (every chunk of a
     coat asks for the same one; the answers do not depend on the cells' width beyond it)."""
-    with _GRIDS_LOCK:          # a coat's chunks grow in threads: one build, the others wait for it
-        grids = _GRIDS.setdefault(mesh, {})
-        key = float(reach)
-        if key not in grids:
-            # Hair lies close over the skin: most points' nearest face is within a typical edge or
-            # two, which cells that wide answer (FaceGrid.nearest); the others ask the reach's cells.
-            edge = median_edge_length(mesh)
-            finer = None
-            for width in FINER_WIDTHS:
-                if FINER_EDGES * width * edge < key:
-                    finer = FaceGrid.of(mesh, width * edge, finer)
-            grids[key] = FaceGrid.of(mesh, key, finer)
-        return grids[key]
+    def build() -> FaceGrid:
+        # Hair lies close over the skin: most points' nearest face is within a typical edge or
+        # two, which cells that wide answer (FaceGrid.nearest); the others ask the reach's cells.
+        edge = median_edge_length(mesh)
+        finer = None
+        for width in FINER_WIDTHS:
+            if FINER_EDGES * width * edge < reach:
+                finer = FaceGrid.of(mesh, width * edge, finer)
+        return FaceGrid.of(mesh, reach, finer)
+
+    reach = float(reach)
+    return _GRIDS.get(mesh, build, reach)

@@ -8,14 +8,13 @@ or in pieces gives the same bytes.
 
 from __future__ import annotations
 
-import threading
-import weakref
 from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
 from ..errors import InputError
+from ..memo import PerObject
 from ..mesh.geometry import normalize_rows, project_to_tangent, row_norms, triangle_areas, vertex_normals
 from ..mesh.topology import TriMesh
 from ..schema import tokens
@@ -296,19 +295,14 @@ class CoatSkin:
     checked_length: float
 
 
-_COAT_SKINS: "weakref.WeakKeyDictionary[CoatPlan, CoatSkin]" = weakref.WeakKeyDictionary()
-_COAT_SKINS_LOCK = threading.Lock()
+_COAT_SKINS = PerObject()
 
 
 def coat_skin(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, table: TypeTable, lift: float) -> CoatSkin:
     """The plan's :class:`CoatSkin`, built once per plan: chunks growing in threads wait for the
     first one's build instead of each making its own. Its reach table is the coat's (the longest
     hair its types can draw, their lowest line: of the types it has)."""
-    with _COAT_SKINS_LOCK:
-        skin = _COAT_SKINS.get(plan)
-        if skin is None:
-            skin = _COAT_SKINS[plan] = _build_coat_skin(mesh, field, plan, table, lift)
-        return skin
+    return _COAT_SKINS.get(plan, lambda: _build_coat_skin(mesh, field, plan, table, lift))
 
 
 def _build_coat_skin(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, table: TypeTable,

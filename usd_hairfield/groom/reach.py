@@ -21,12 +21,11 @@ to clear its face — a few degrees, in its own plane.
 
 from __future__ import annotations
 
-import threading
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..memo import PerObject
 from ..mesh.geometry import normalize_rows, row_norms, vertex_normals
 from ..mesh.topology import TriMesh
 from ..ragged import bounded_runs
@@ -292,17 +291,10 @@ def face_lean(mesh: TriMesh, field, face_normal: np.ndarray, neighbour: np.ndarr
     return lean[:, 0], np.where(concave, lean[:, 1:], -np.inf)
 
 
-_TABLES: "weakref.WeakKeyDictionary[TriMesh, dict]" = weakref.WeakKeyDictionary()
-_TABLES_LOCK = threading.Lock()
+_TABLES = PerObject()
 
 
 def reach_table(mesh: TriMesh, reach: float, rise: float) -> ReachTable:
     """The mesh's :class:`ReachTable` for ``reach`` and ``rise``, built once per mesh and coat
     (every chunk of a coat asks for the same one)."""
-    with _TABLES_LOCK:         # chunks growing in threads wait for one build
-        tables = _TABLES.setdefault(mesh, {})
-        key = (float(reach), float(rise))
-        table = tables.get(key)
-        if table is None:
-            table = tables[key] = ReachTable.of(mesh, reach, rise)
-        return table
+    return _TABLES.get(mesh, lambda: ReachTable.of(mesh, reach, rise), (float(reach), float(rise)))

@@ -9,12 +9,11 @@ whole mesh. The faces are the skin (SPEC §9): heights are measured over the fac
 
 from __future__ import annotations
 
-import threading
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..memo import PerObject
 from ..mesh.geometry import triangle_normals
 from ..mesh.topology import TriMesh
 
@@ -127,14 +126,9 @@ def _neighbours(mesh: TriMesh) -> np.ndarray:
     return across.reshape(-1, 3)[:, [1, 2, 0]]
 
 
-_WALKS: "weakref.WeakKeyDictionary[TriMesh, SkinWalk]" = weakref.WeakKeyDictionary()
-_WALKS_LOCK = threading.Lock()
+_WALKS = PerObject()
 
 
 def skin_walk(mesh: TriMesh) -> SkinWalk:
     """The mesh's :class:`SkinWalk`, built once per mesh."""
-    with _WALKS_LOCK:          # chunks growing in threads wait for one build
-        walk = _WALKS.get(mesh)
-        if walk is None:
-            walk = _WALKS[mesh] = SkinWalk.of(mesh)
-        return walk
+    return _WALKS.get(mesh, lambda: SkinWalk.of(mesh))

@@ -21,13 +21,14 @@ together) is the one case the spatial search saw and this does not: each sheet k
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..memo import PerObject
 from ..mesh.topology import TriMesh
 from ..ragged import ragged_arange
+
 
 @dataclass(frozen=True, eq=False)
 class TrianglePlanes:
@@ -52,29 +53,30 @@ class TrianglePlanes:
 
     @classmethod
     def of(cls, mesh: TriMesh) -> "TrianglePlanes":
-        cached = _PLANES.get(mesh)
-        if cached is None:
-            corners = mesh.points[mesh.triangles].astype(np.float64)
-            ab, ac, bc = (corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0],
-                          corners[:, 2] - corners[:, 1])
-            length = np.sqrt(np.einsum("ij,ij->i", ab, ab))
-            c_u = np.einsum("ij,ij->i", ac, ab) / np.maximum(length, 1e-300)
-            c_v = np.sqrt(np.maximum(np.einsum("ij,ij->i", ac, ac) - c_u * c_u, 0.0))
-            opposite = np.sqrt(np.stack([np.einsum("ij,ij->i", e, e) for e in (bc, ac, ab)], axis=1))
-            height = (length * c_v)[:, None] / np.maximum(opposite, 1e-300)
-            inradius = length * c_v / np.maximum(opposite.sum(axis=1), 1e-300)
-            normal = np.cross(ab, ac)
-            normal /= np.maximum(np.sqrt(np.einsum("ij,ij->i", normal, normal)), 1e-300)[:, None]
-            corner_point = mesh.triangles.ravel()
-            fan_count = np.bincount(corner_point, minlength=len(mesh.points))
-            fan_triangle = np.argsort(corner_point, kind="stable") // 3
-            cached = cls(length, c_u, c_v, height, inradius, normal, fan_triangle,
-                         np.cumsum(fan_count) - fan_count, fan_count)
-            _PLANES[mesh] = cached
-        return cached
+        """The mesh's planes, built once per mesh."""
+        return _PLANES.get(mesh, lambda: cls._build(mesh))
+
+    @classmethod
+    def _build(cls, mesh: TriMesh) -> "TrianglePlanes":
+        corners = mesh.points[mesh.triangles].astype(np.float64)
+        ab, ac, bc = (corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0],
+                      corners[:, 2] - corners[:, 1])
+        length = np.sqrt(np.einsum("ij,ij->i", ab, ab))
+        c_u = np.einsum("ij,ij->i", ac, ab) / np.maximum(length, 1e-300)
+        c_v = np.sqrt(np.maximum(np.einsum("ij,ij->i", ac, ac) - c_u * c_u, 0.0))
+        opposite = np.sqrt(np.stack([np.einsum("ij,ij->i", e, e) for e in (bc, ac, ab)], axis=1))
+        height = (length * c_v)[:, None] / np.maximum(opposite, 1e-300)
+        inradius = length * c_v / np.maximum(opposite.sum(axis=1), 1e-300)
+        normal = np.cross(ab, ac)
+        normal /= np.maximum(np.sqrt(np.einsum("ij,ij->i", normal, normal)), 1e-300)[:, None]
+        corner_point = mesh.triangles.ravel()
+        fan_count = np.bincount(corner_point, minlength=len(mesh.points))
+        fan_triangle = np.argsort(corner_point, kind="stable") // 3
+        return cls(length, c_u, c_v, height, inradius, normal, fan_triangle,
+                   np.cumsum(fan_count) - fan_count, fan_count)
 
 
-_PLANES: "weakref.WeakKeyDictionary[TriMesh, TrianglePlanes]" = weakref.WeakKeyDictionary()
+_PLANES = PerObject()
 
 
 def largest_radius(planes: TrianglePlanes, tri: np.ndarray, radius: np.ndarray) -> np.ndarray:

@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import weakref
-
 import numpy as np
 
+from ..memo import PerObject
 from .topology import TriMesh
 
 #: Triangles whose area is below this fraction of the mean triangle area are degenerate: the field
@@ -15,7 +14,7 @@ DEGENERATE_AREA_FRACTION = 1e-10
 
 #: Triangle areas of the meshes alive, computed once each: the field and groom stages ask for them
 #: many times (seven times in one solve with edge constraints; 0.26 s each at 1.3M triangles).
-_AREAS: "weakref.WeakKeyDictionary[TriMesh, np.ndarray]" = weakref.WeakKeyDictionary()
+_AREAS = PerObject()
 
 
 def triangle_cross(mesh: TriMesh) -> np.ndarray:
@@ -46,25 +45,25 @@ def barycentric_points(corners: np.ndarray, tri: np.ndarray, bary: np.ndarray) -
 
 def triangle_areas(mesh: TriMesh) -> np.ndarray:
     """(m,) triangle areas in scene units² (read-only: computed once per mesh)."""
-    areas = _AREAS.get(mesh)
-    if areas is None:
+    def build() -> np.ndarray:
         areas = 0.5 * np.linalg.norm(triangle_cross(mesh), axis=1)
         areas.flags.writeable = False
-        _AREAS[mesh] = areas
-    return areas
+        return areas
+
+    return _AREAS.get(mesh, build)
 
 
 def median_edge_length(mesh: TriMesh) -> float:
     """The mesh's median edge length, scene units (1 without edges; computed once per mesh): the
     scale of the mesh's own resolution, for arrows, sampling steps and thresholds."""
-    length = _MEDIAN_EDGES.get(mesh)
-    if length is None:
+    def build() -> float:
         edge = mesh.points[mesh.edges[:, 1]] - mesh.points[mesh.edges[:, 0]]
-        length = _MEDIAN_EDGES[mesh] = float(np.median(np.linalg.norm(edge, axis=1))) if len(edge) else 1.0
-    return length
+        return float(np.median(np.linalg.norm(edge, axis=1))) if len(edge) else 1.0
+
+    return _MEDIAN_EDGES.get(mesh, build)
 
 
-_MEDIAN_EDGES: "weakref.WeakKeyDictionary[TriMesh, float]" = weakref.WeakKeyDictionary()
+_MEDIAN_EDGES = PerObject()
 
 
 def resample_polyline(points: np.ndarray, spacing: float) -> np.ndarray:
