@@ -1,5 +1,6 @@
 """Equation 1 with edge constraints: flexible CG, preconditioned by M's inverse in the split's terms
-or, on large spheres and discs, by piecewise-linear vector fields (an auxiliary-space preconditioner).
+or, on spheres and discs of well-shaped triangles, by piecewise-linear vector fields (an
+auxiliary-space preconditioner).
 
 Started from the split's solution of the vertex (and triangle) constraints; its iteration count does
 not grow with the resolution (see :func:`edge_cg`). When it is used: :mod:`usd_hairfield.field.solve`.
@@ -64,7 +65,7 @@ def well_shaped(mesh: TriMesh) -> bool:
     areas = geometry.triangle_areas(mesh)
     valid = geometry.valid_triangles(mesh, areas)
     star1 = dec.star1(mesh, valid)
-    return bool(valid.all() and np.all(star1 * split.clamped_inverse_star1(star1) > 1.0 - 1e-9))
+    return bool(valid.all()) and split.unclamped(star1, split.clamped_inverse_star1(star1))
 
 
 def vector_field_cg(mesh: TriMesh, constraints: FieldConstraints) -> tuple[np.ndarray, int]:
@@ -80,9 +81,8 @@ def vector_field_cg(mesh: TriMesh, constraints: FieldConstraints) -> tuple[np.nd
     outer iterations of two L and two triangle solves each (~19 V-cycles), this takes 22–23 of
     three V-cycles on spheres from 30k to 2M edges, its directions within 0.0004° (median) and
     0.006° (max) of the direct solve at 123k edges. The start is the split of the vertex constraints
-    alone: the CG makes the vortices' part too. Needle-thin strips are its weak spot (a closed plate
-    0.3 % thick took 97 iterations, the split preconditioner 6): the Jacobi part suits shape-regular
-    triangles.
+    alone: the CG makes the vortices' part too. The Jacobi part suits shape-regular triangles only:
+    meshes with cot weights under the clamp take :func:`split_cg` (:func:`well_shaped`).
     """
     with ThreadPoolExecutor(1) as background:
         # Equation 1's operator is built while the vertex problem is (the products release the GIL).
@@ -164,7 +164,7 @@ def split_inverse_is_exact(problems: split.ScalarProblems, harmonic_count: int) 
     the clamp) and every harmonic form is resolved exactly. Otherwise some 1-forms are reached only
     by the Jacobi part."""
     return bool(problems.valid.all() and harmonic_count <= MAX_HARMONIC_FORMS
-                and np.all(problems.star1 * problems.inverse_star1 > 1.0 - 1e-9))
+                and split.unclamped(problems.star1, problems.inverse_star1))
 
 
 def _flexible_cg(A, rhs: np.ndarray, x: np.ndarray, precondition) -> tuple[np.ndarray, int]:

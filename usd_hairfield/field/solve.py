@@ -20,13 +20,14 @@ Methods
     (``dense.py``), numpy only. Spheres and discs without edge constraints and at most
     ``DENSE_MAX_UNKNOWNS`` unknowns, where it equals the direct solve.
 ``"cg"``      Flexible conjugate gradients on Equation 1 (``edge_cg.py``), whose iteration count does not
-    grow with the resolution. On spheres and discs it is preconditioned by piecewise-linear vector
+    grow with the resolution. On spheres and discs of well-shaped triangles (every cot weight above
+    the split's clamp: ``edge_cg.well_shaped``) it is preconditioned by piecewise-linear vector
     fields (one V-cycle of the vertex Laplacian per ambient component, and Jacobi) and started from
-    the split of the vertex constraints: no triangle problem is built. With harmonic forms
-    (``harmonic.py``) it is started from the split solution of the vertex and triangle constraints
-    and preconditioned by M's inverse in the split's terms; on small meshes (:func:`is_small`) its
-    scalar solves are the dense backend's, so a small mesh with edge constraints or harmonic forms
-    gets the direct answer without scipy.
+    the split of the vertex constraints: no triangle problem is built. Elsewhere (harmonic forms,
+    ``harmonic.py``, or clamped cot weights) it is started from the split solution of the vertex
+    and triangle constraints and preconditioned by M's inverse in the split's terms; on small meshes
+    (:func:`is_small`) its scalar solves are the dense backend's, so a small mesh with edge
+    constraints or harmonic forms gets the direct answer without scipy.
 
 ``"auto"`` (:func:`choose_method`): without edge constraints on spheres and discs (no harmonic form),
 the dense split up to ``DENSE_MAX_UNKNOWNS`` unknowns per scalar problem, the sparse split above

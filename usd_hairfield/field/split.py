@@ -59,6 +59,12 @@ def clamped_inverse_star1(star1: np.ndarray) -> np.ndarray:
     return 1.0 / np.maximum(star1, floor)
 
 
+def unclamped(star1: np.ndarray, inverse_star1: np.ndarray) -> bool:
+    """Whether D (``inverse_star1``, :func:`clamped_inverse_star1`) is ⋆1⁻¹ itself: no cot weight
+    lies under the clamp."""
+    return bool(np.all(star1 * inverse_star1 > 1.0 - 1e-9))
+
+
 def vertex_groups(mesh: TriMesh, star1: np.ndarray) -> np.ndarray:
     """(n,) the connected groups of L's graph: points joined by edges of non-zero cot weight."""
     joined = star1 != 0
