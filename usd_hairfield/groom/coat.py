@@ -253,22 +253,19 @@ def grow_hairs(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, index:
                 region_names=plan.region_names)
 
 
-def grows_over_skin(mesh: TriMesh, plan: CoatPlan, table: TypeTable, lift: float) -> bool:
+def grows_over_skin(plan: CoatPlan, reach: float, checked: float) -> bool:
     """Whether the coat is grown against the skin (streamlines where needed, the clearance pass).
 
-    A coat under gravity is, and so is one whose longest hair reaches farther than the clearance
-    pass checks (five typical edges of the mesh, :func:`.streamlines.checked_length`). Shorter coats
+    A coat under gravity is, and so is one whose longest hair (``reach``, :func:`coat_reach`) reaches
+    farther than the clearance pass checks (``checked``: five typical edges of the mesh,
+    :func:`.streamlines.checked_length`). Shorter coats
     keep the straight shapes drawn in their root's frame, only turned up where the root's face, or
     the face across a valley edge ahead, rises across them (:meth:`.streamlines.Skin.tilt`): on
     the mouse at ``lengthScale`` 1 the walk moved 8 % of the hairs (median displacement 0) for a
     fifth more of the whole process's time, and the clearance pass on every hair makes the process
     7× as long (``benchmarks/RESULTS.md``).
     """
-    if plan.request.gravity > 0:
-        return True
-    present = np.bincount(plan.type_id, minlength=len(plan.types)) > 0
-    reach, _ = coat_reach(table, present, lift)
-    return reach > checked_length(mesh)
+    return plan.request.gravity > 0 or reach > checked
 
 
 def skin_of(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, tri: np.ndarray, bary: np.ndarray,
@@ -310,15 +307,15 @@ def _build_coat_skin(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, table: 
     down = normalize_rows(np.asarray(plan.request.down, dtype=np.float64)[None])[0]
     walk = skin_walk(mesh)
     lean = face_lean(mesh, field, walk.face_normal, walk.neighbour, walk.concave)
-    if not grows_over_skin(mesh, plan, table, lift):
-        return CoatSkin(None, down, 0, lean, None, np.inf)
     present = np.bincount(plan.type_id, minlength=len(plan.types)) > 0
     reach, rise = coat_reach(table, present, lift)
+    checked = checked_length(mesh)
+    if not grows_over_skin(plan, reach, checked):
+        return CoatSkin(None, down, 0, lean, None, np.inf)
     # The last pass's cells hold a streamline's longest segment (its pieces' jitter at the extremes)
     # and the thickest hair's radius; a coat with no hair as long as the pass checks needs none.
     radius = 0.5 * float(np.max((table.diameter_mean + SIZE_CUT * table.diameter_std_dev)[present], initial=0.0))
     longest = reach * (1.0 + PIECE_JITTER) / (1.0 - PIECE_JITTER) / LAID_SEGMENTS
-    checked = checked_length(mesh)
     faces = face_grid(mesh, longest + radius) if reach > checked else None
     return CoatSkin(reach_table(mesh, reach, rise), down, walk_moves(mesh, reach / LAID_SEGMENTS),
                     lean, faces, checked)
