@@ -28,7 +28,7 @@ from .request import CoatRequest, check_request
 from .roots import blue_noise_roots, white_noise_roots
 from .sampling import allocate
 from .reach import ReachTable, face_lean, reach_table
-from .clearance import FaceGrid, face_grid
+from .convex import convex_triangles
 from .shapes import (GROW_BLOCK, LAID_SEGMENTS, PIECE_JITTER, SIZE_CUT, TypeTable, grow_shapes,
                      hair_point_counts)
 from .skin import skin_walk
@@ -276,7 +276,8 @@ def skin_of(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, tri: np.ndarray,
     (:func:`grows_over_skin`): its hairs are drawn straight, turned up to clear the faces ahead."""
     skin = coat_skin(mesh, field, plan, table, lift)
     return Skin(mesh, field, tri, bary, root, direction, normal, skin.reach, skin.down,
-                float(plan.request.gravity), skin.moves, skin.lean, skin.faces, skin.checked_length)
+                float(plan.request.gravity), skin.moves, skin.lean, skin.face_reach, skin.checked_length,
+                skin.convex)
 
 
 @dataclass(frozen=True, eq=False)
@@ -288,8 +289,9 @@ class CoatSkin:
     down: np.ndarray
     moves: int
     lean: tuple[np.ndarray, np.ndarray]
-    faces: FaceGrid | None
+    face_reach: float | None
     checked_length: float
+    convex: np.ndarray | None = None
 
 
 _COAT_SKINS = PerObject()
@@ -316,9 +318,11 @@ def _build_coat_skin(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, table: 
     # and the thickest hair's radius; a coat with no hair as long as the pass checks needs none.
     radius = 0.5 * float(np.max((table.diameter_mean + SIZE_CUT * table.diameter_std_dev)[present], initial=0.0))
     longest = reach * (1.0 + PIECE_JITTER) / (1.0 - PIECE_JITTER) / LAID_SEGMENTS
-    faces = face_grid(mesh, longest + radius) if reach > checked else None
+    # The grid itself is built only when a hair needs the pass (streamlines.Skin.faces).
+    face_reach = longest + radius if reach > checked else None
+    convex = convex_triangles(mesh, reach + radius) if reach > checked else None
     return CoatSkin(reach_table(mesh, reach, rise), down, walk_moves(mesh, reach / LAID_SEGMENTS),
-                    lean, faces, checked)
+                    lean, face_reach, checked, convex)
 
 
 def grow_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -> Coat:

@@ -188,7 +188,7 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
         # may lie in their way); the others keep their bytes and cost nothing.
         rows = np.arange(len(type_id))[drawn]
         rows = rows[length[rows] > skin.checked_length]
-        skin.keep_runs_outside(out.points, out.start[rows], counts[rows], 0.5 * diameter[rows])
+        skin.keep_runs_outside(rows, out.points, out.start[rows], counts[rows], 0.5 * diameter[rows])
     rows = np.flatnonzero(laid)
     if len(rows):
         grid = _segments(type_id[rows], hair[rows], salt, table, lift, length[rows], pieces[rows],

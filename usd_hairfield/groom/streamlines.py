@@ -28,7 +28,8 @@ import numpy as np
 
 from ..mesh.geometry import median_edge_length, normalize_rows, project_to_tangent, row_norms
 from ..mesh.topology import TriMesh
-from .clearance import FaceGrid, keep_outside, keep_runs_outside
+from .clearance import FaceGrid, face_grid, keep_outside, keep_runs_outside
+from .convex import outside
 from .reach import ReachTable, face_slope, may_tilt, root_tilt
 from .skin import clamp_weights, skin_walk
 
@@ -56,8 +57,11 @@ class Skin:
     moves : edges a foot may cross per step (:func:`walk_moves`, the coat's).
     lean : (m,) and (m, 3) radians, the most any root's hair on each triangle may need to turn up
         for its face and for the face across each valley edge (:func:`.reach.face_lean`).
-    faces : the skin's faces by grid cell, for the last pass that keeps hair outside
-        (:func:`.clearance.keep_outside`); None when no hair is longer than ``checked_length``.
+    face_reach : scene units, the reach of the skin's faces by grid cell for the last pass that
+        keeps hair outside (:func:`.clearance.keep_outside`, :attr:`faces`); None when no hair is
+        longer than ``checked_length``.
+    convex : (m,) bool, the triangles whose hairs kept over their faces' planes need no pass
+        (:func:`.convex.convex_triangles`); None with no pass.
     checked_length : scene units: hairs longer than this go through that pass (streamlines, and
         straight hairs reaching skin beside their root's); :func:`checked_length`.
     """
@@ -74,8 +78,14 @@ class Skin:
     gravity: float
     moves: int
     lean: tuple[np.ndarray, np.ndarray]
-    faces: FaceGrid | None
+    face_reach: float | None
     checked_length: float
+    convex: np.ndarray | None = None
+
+    @property
+    def faces(self) -> FaceGrid:
+        """The last pass's grid, built the first time a hair needs the pass (once per mesh)."""
+        return face_grid(self.mesh, self.face_reach)
 
     def too_long(self, length: np.ndarray) -> np.ndarray:
         """(h,) bool: the hairs of ``length`` (h,) scene units a straight line does not draw well —
@@ -86,10 +96,19 @@ class Skin:
             return np.zeros(len(self.triangle), dtype=bool)
         return self.reach.too_long(self.triangle, self.direction, length)
 
-    def keep_runs_outside(self, points: np.ndarray, start: np.ndarray, counts: np.ndarray,
-                          clearance: np.ndarray) -> None:
-        """:func:`.clearance.keep_runs_outside` against this skin."""
-        keep_runs_outside(self.faces, points, start, counts, clearance)
+    def keep_runs_outside(self, rows: np.ndarray, points: np.ndarray, start: np.ndarray,
+                          counts: np.ndarray, clearance: np.ndarray) -> None:
+        """:func:`.clearance.keep_runs_outside` against this skin, for hairs ``rows`` drawn in their
+        root's frame, but those :func:`.convex.outside` over their root's face."""
+        if not len(rows):
+            return
+        need = np.ones(len(rows), dtype=bool)
+        on = np.flatnonzero(self.convex[self.triangle[rows]])
+        if len(on):
+            at = start[on, None] + np.minimum(np.arange(counts[on].max()), counts[on, None] - 1)  # ends repeat
+            need[on] = ~outside(self.mesh, self.triangle[rows[on]], points[at].astype(np.float64), clearance[on])
+        if need.any():
+            keep_runs_outside(self.faces, points, start[need], counts[need], clearance[need])
 
     def free(self, rows: np.ndarray) -> np.ndarray:
         """(k,) scene units: how long a straight hair may be from roots ``rows`` along their
@@ -146,10 +165,13 @@ class Skin:
         """(k, S + 1, 3) float64 points of hairs ``rows`` grown over the skin (see
         :func:`lay_streamlines`); those ``checked`` ((k,) bool) are then kept outside all of it
         (:func:`.clearance.keep_outside`)."""
-        lines = lay_streamlines(self.mesh, self.field, self.triangle[rows], self.barycentric[rows],
-                                self.root[rows], seg_length, elevation, along, clearance, self.down,
-                                self.gravity, self.moves)
+        lines, feet = lay_streamlines(self.mesh, self.field, self.triangle[rows], self.barycentric[rows],
+                                      self.root[rows], seg_length, elevation, along, clearance, self.down,
+                                      self.gravity, self.moves)
         checked = np.flatnonzero(checked)
+        if len(checked):
+            on = checked[self.convex[feet[checked, 0]]]
+            checked = np.setdiff1d(checked, on[outside(self.mesh, feet[on], lines[on], clearance[on])])
         if len(checked):
             lines[checked] = keep_outside(self.faces, lines[checked], clearance[checked])
         return lines
@@ -157,8 +179,10 @@ class Skin:
 
 def lay_streamlines(mesh: TriMesh, field, tri: np.ndarray, bary: np.ndarray, root: np.ndarray,
                     seg_length: np.ndarray, elevation: np.ndarray, along: np.ndarray,
-                    clearance: np.ndarray, down: np.ndarray, gravity: float, moves: int) -> np.ndarray:
-    """(k, S + 1, 3) float64 points of hairs grown over the skin, the root first.
+                    clearance: np.ndarray, down: np.ndarray, gravity: float, moves: int
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """(k, S + 1, 3) float64 points of hairs grown over the skin, the root first, and (k, S + 1) the
+    triangle of every point's foot (the root's for the root).
 
     Parameters
     ----------
@@ -177,6 +201,8 @@ def lay_streamlines(mesh: TriMesh, field, tri: np.ndarray, bary: np.ndarray, roo
     p = root.astype(np.float64)
     points = np.empty((k, n_segments + 1, 3))
     points[:, 0] = p
+    feet = np.empty((k, n_segments + 1), dtype=np.int64)
+    feet[:, 0] = tri
     previous = None
     for j in range(n_segments):
         normal = np.asarray(field.normals(mesh, tri, bary), dtype=np.float64)
@@ -200,7 +226,8 @@ def lay_streamlines(mesh: TriMesh, field, tri: np.ndarray, bary: np.ndarray, roo
                             direction[low])
         bary = clamp_weights(walk.barycentric(q, tri))
         points[:, j + 1] = p = q
-    return points
+        feet[:, j + 1] = tri
+    return points, feet
 
 
 def _clear(walk, p, step, length, tri, clearance, fallback) -> np.ndarray:

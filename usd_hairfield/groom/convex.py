@@ -1,0 +1,129 @@
+"""Where the skin is a convex body on its own, hair kept over a face's plane is outside all skin.
+
+The last pass of long hair (:mod:`.clearance`) asks every point of a long hair for its nearest face:
+that is how it finds skin other than the skin the hair's walk keeps it over. On a skin with no such
+other skin near the hair the pass has nothing to do, and on a fine mesh, where every coat is long,
+it costs minutes. This module tells, once per mesh and cheaply, which triangles lie on such skin,
+and, per hair, which of their hairs need no pass. The argument (SPEC §9's guarantees, exactly):
+
+1. **Convex at every vertex.** A triangle qualifies when its connected component is closed (no
+   border edge), consistently oriented, and every neighbour of every corner of every face of it
+   lies on or below that face's plane (behind its front side). Then the solid the component bounds
+   is convex near every vertex: the planes of the faces around a vertex bound a convex cone that
+   holds the whole star, which covers a neighbourhood of the vertex in the cone's boundary. Along
+   an edge (its two faces and the far corners of both are among those neighbours) and inside a
+   face it is convex anyway.
+2. **Convex.** A closed connected set that is convex near each of its points is convex
+   (Tietze–Nakajima): the component bounds a convex solid ``K``, and the plane of every one of its
+   faces supports ``K`` — ``K`` lies on or below it.
+3. **Outside.** A point ``q`` at height ``h > 0`` over the plane of any face of the component lies
+   outside ``K``, at least ``h`` from it (every point of ``K`` is on or below that plane). So a hair
+   point at least its radius over the plane of its root's face, or of the face its walk's foot is
+   on, is outside this skin with the clearance SPEC §9 asks for, wherever along the skin it is.
+4. **No other skin.** The component's bounding box, widened by twice the coat's reach (a hair's
+   points lie within its length of its root, a few percent over the reach at most), meets no other
+   component's box: no face of other skin is anywhere near such a hair.
+
+A hair from a qualifying triangle all of whose points but the root pass (3) is therefore outside
+all skin, and the pass — which only ever moves points inside the skin or closer to it than their
+clearance — is left out for it. On a sphere every hair is; on a body with folds (the mouse) no
+triangle qualifies and every long hair goes through the pass as before. The test is exact on the
+mesh's points: on coplanar faces, whose corners' heights round either way, it may fail (the pass
+then runs), never pass wrongly by more than the rounding of the points (far below any hair's
+radius).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..memo import PerObject
+from ..mesh.topology import TriMesh, closed_components
+from ..ragged import bounded_runs
+from .skin import skin_walk
+
+#: (face, corner's neighbour) pairs looked at at once (bounds the memory of the test).
+PAIRS_PER_BLOCK = 1 << 22
+#: A point passes (3) at this fraction of its clearance: the pass's own tolerance (it lifts a point
+#: closer than ``clearance · (1 − 1e-6)``), so no point the pass would leave is sent to it.
+TOLERANCE = 1e-6
+
+
+def convex_components(mesh: TriMesh) -> np.ndarray:
+    """(n_components,) bool: the component is closed, consistently oriented, and every neighbour of
+    each corner of each of its faces lies on or below that face's plane (steps 1 and 2 of the
+    module docstring)."""
+    good = closed_components(mesh) & _oriented(mesh)
+    if not len(mesh.triangles):
+        return good
+    # Every point's neighbours, from the edges both ways (CSR by point).
+    tail = np.concatenate([mesh.edges[:, 0], mesh.edges[:, 1]])
+    head = np.concatenate([mesh.edges[:, 1], mesh.edges[:, 0]])
+    order = np.argsort(tail, kind="stable")
+    head = head[order]
+    degree = np.bincount(tail, minlength=mesh.n_points)
+    first = np.cumsum(degree) - degree
+    walk = skin_walk(mesh)
+    corner = mesh.triangles.ravel()                     # corner c of face c // 3
+    # Per corner: its face's normal and plane offset, and the face's two other corners (in its
+    # plane: their heights are its rounding).
+    normal = np.repeat(walk.face_normal, 3, axis=0)
+    offset = np.einsum("ij,ij->i", normal, mesh.points[corner])
+    others = mesh.triangles[:, [1, 2, 0, 2, 0, 1]].reshape(-1, 2)
+    for rows in bounded_runs(degree[corner], PAIRS_PER_BLOCK):
+        count = degree[corner[rows]]
+        at = np.repeat(np.arange(len(rows)), count)
+        other = head[np.repeat(first[corner[rows]] - np.cumsum(count) + count, count) + np.arange(len(at))]
+        height = np.einsum("ij,ij->i", mesh.points[other], np.repeat(normal[rows], count, axis=0))
+        height -= np.repeat(offset[rows], count)
+        ends = np.repeat(others[rows], count, axis=0)
+        above = (height > 0.0) & (other != ends[:, 0]) & (other != ends[:, 1])
+        good[mesh.triangle_component[rows[at[above]] // 3]] = False
+    return good
+
+
+def _oriented(mesh: TriMesh) -> np.ndarray:
+    """(n_components,) bool: every edge of the component used twice is run both ways (its two
+    faces agree on the front side)."""
+    sign = np.zeros(mesh.n_edges, dtype=np.int64)
+    np.add.at(sign, mesh.tri_edges.ravel(), mesh.tri_edge_sign.ravel().astype(np.int64))
+    uses = np.bincount(mesh.tri_edges.ravel(), minlength=mesh.n_edges)
+    bad = (uses == 2) & (sign != 0)
+    return np.bincount(mesh.vertex_component[mesh.edges[bad, 0]], minlength=mesh.n_components) == 0
+
+
+def _alone(mesh: TriMesh, margin: float) -> np.ndarray:
+    """(n_components,) bool: the component's bounding box widened by ``margin`` (scene units)
+    meets no other component's box (step 4)."""
+    n = mesh.n_components
+    low = np.full((n, 3), np.inf)
+    high = np.full((n, 3), -np.inf)
+    used = np.unique(mesh.triangles)
+    np.minimum.at(low, mesh.vertex_component[used], mesh.points[used])
+    np.maximum.at(high, mesh.vertex_component[used], mesh.points[used])
+    meets = ((low[:, None] - margin <= high[None]) & (low[None] <= high[:, None] + margin)).all(axis=2)
+    return meets.sum(axis=1) <= 1                        # itself (a component without faces: none)
+
+
+_CONVEX = PerObject()
+
+
+def convex_triangles(mesh: TriMesh, reach: float) -> np.ndarray:
+    """(m,) bool: the triangles on a convex component alone within twice ``reach`` (scene units, the
+    coat's longest hair) of its box, built once per mesh and reach (steps 1, 2 and 4)."""
+    def build() -> np.ndarray:
+        good = convex_components(mesh) & _alone(mesh, 2.0 * float(reach))
+        return good[mesh.triangle_component]
+
+    return _CONVEX.get(mesh, build, float(reach))
+
+
+def outside(mesh: TriMesh, face: np.ndarray, points: np.ndarray, clearance: np.ndarray) -> np.ndarray:
+    """(k,) bool: the hairs ``points`` (k, n, 3), the root first, all of whose other points lie at
+    least ``clearance`` (k,) scene units over the plane of ``face`` (k,) or (k, n) (for each point a
+    face of its root's component: the root's, or its walk's foot); on a :func:`convex_triangles`
+    root those are outside all skin (step 3 of the module docstring)."""
+    walk = skin_walk(mesh)
+    face = np.broadcast_to(face[:, None] if face.ndim == 1 else face, points.shape[:2])[:, 1:]
+    height = np.einsum("ijk,ijk->ij", points[:, 1:] - walk.origin[face], walk.face_normal[face])
+    return (height >= (1.0 - TOLERANCE) * clearance[:, None]).all(axis=1)
