@@ -283,7 +283,7 @@ def skin_of(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, tri: np.ndarray,
 @dataclass(frozen=True, eq=False)
 class CoatSkin:
     """What every chunk of a coat shares (see :class:`.streamlines.Skin`); ``reach`` None for a
-    short coat."""
+    short coat and under gravity."""
 
     reach: ReachTable | None
     down: np.ndarray
@@ -321,8 +321,9 @@ def _build_coat_skin(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, table: 
     # The grid itself is built only when a hair needs the pass (streamlines.Skin.faces).
     face_reach = longest + radius if reach > checked else None
     convex = convex_triangles(mesh, reach + radius) if reach > checked else None
-    return CoatSkin(reach_table(mesh, reach, rise), down, walk_moves(mesh, reach / LAID_SEGMENTS),
-                    lean, face_reach, checked, convex)
+    # Under gravity every hair is a streamline settled all the way: no table asked (Skin.too_long).
+    table = reach_table(mesh, reach, rise) if plan.request.gravity <= 0 else None
+    return CoatSkin(table, down, walk_moves(mesh, reach / LAID_SEGMENTS), lean, face_reach, checked, convex)
 
 
 def grow_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -> Coat:

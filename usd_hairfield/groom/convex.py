@@ -39,10 +39,9 @@ import numpy as np
 
 from ..memo import PerObject
 from ..mesh.topology import TriMesh, closed_components
-from ..ragged import bounded_runs
 from .skin import skin_walk
 
-#: (face, corner's neighbour) pairs looked at at once (bounds the memory of the test).
+#: (face, neighbour) pairs of points' stars looked at at once (bounds the memory of the test).
 PAIRS_PER_BLOCK = 1 << 22
 #: A point passes (3) at this fraction of its clearance: the pass's own tolerance (it lifts a point
 #: closer than ``clearance · (1 − 1e-6)``), so no point the pass would leave is sent to it.
@@ -54,31 +53,29 @@ def convex_components(mesh: TriMesh) -> np.ndarray:
     each corner of each of its faces lies on or below that face's plane (steps 1 and 2 of the
     module docstring)."""
     good = closed_components(mesh) & _oriented(mesh)
-    if not len(mesh.triangles):
-        return good
-    # Every point's neighbours, from the edges both ways (CSR by point).
+    # Every point's neighbours (from the edges both ways) and faces, by point; on a closed surface
+    # a point has as many of each: its star, looked at for all the points of one degree at once.
     tail = np.concatenate([mesh.edges[:, 0], mesh.edges[:, 1]])
-    head = np.concatenate([mesh.edges[:, 1], mesh.edges[:, 0]])
-    order = np.argsort(tail, kind="stable")
-    head = head[order]
+    head = np.concatenate([mesh.edges[:, 1], mesh.edges[:, 0]])[np.argsort(tail, kind="stable")]
     degree = np.bincount(tail, minlength=mesh.n_points)
-    first = np.cumsum(degree) - degree
-    walk = skin_walk(mesh)
-    corner = mesh.triangles.ravel()                     # corner c of face c // 3
-    # Per corner: its face's normal and plane offset, and the face's two other corners (in its
-    # plane: their heights are its rounding).
-    normal = np.repeat(walk.face_normal, 3, axis=0)
-    offset = np.einsum("ij,ij->i", normal, mesh.points[corner])
-    others = mesh.triangles[:, [1, 2, 0, 2, 0, 1]].reshape(-1, 2)
-    for rows in bounded_runs(degree[corner], PAIRS_PER_BLOCK):
-        count = degree[corner[rows]]
-        at = np.repeat(np.arange(len(rows)), count)
-        other = head[np.repeat(first[corner[rows]] - np.cumsum(count) + count, count) + np.arange(len(at))]
-        height = np.einsum("ij,ij->i", mesh.points[other], np.repeat(normal[rows], count, axis=0))
-        height -= np.repeat(offset[rows], count)
-        ends = np.repeat(others[rows], count, axis=0)
-        above = (height > 0.0) & (other != ends[:, 0]) & (other != ends[:, 1])
-        good[mesh.triangle_component[rows[at[above]] // 3]] = False
+    corner = mesh.triangles.ravel()
+    star = np.argsort(corner, kind="stable") // 3
+    faces = np.bincount(corner, minlength=mesh.n_points)
+    normal = skin_walk(mesh).face_normal
+    closed = good[mesh.vertex_component] & (faces == degree) & (degree > 0)
+    first_link, first_face = np.cumsum(degree) - degree, np.cumsum(faces) - faces
+    for d in np.unique(degree[closed]):
+        points = np.flatnonzero(closed & (degree == d))
+        for rows in np.array_split(points, -(-len(points) * d * d // PAIRS_PER_BLOCK)):
+            link = head[first_link[rows, None] + np.arange(d)]          # (k, d)
+            around = star[first_face[rows, None] + np.arange(d)]          # (k, d)
+            n = normal[around]
+            height = (np.einsum("kfi,kli->kfl", n, mesh.points[link])
+                      - np.einsum("kfi,ki->kf", n, mesh.points[rows])[:, :, None])
+            # A face's own corners lie in its plane (their heights are its rounding).
+            own = (mesh.triangles[around][:, :, None, :] == link[:, None, :, None]).any(axis=3)
+            above = ((height > 0.0) & ~own).any(axis=(1, 2))
+            good[mesh.vertex_component[rows[above]]] = False
     return good
 
 

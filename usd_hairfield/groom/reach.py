@@ -28,8 +28,6 @@ import numpy as np
 from ..memo import PerObject
 from ..mesh.geometry import normalize_rows, row_norms, vertex_normals
 from ..mesh.topology import TriMesh
-from ..ragged import bounded_runs
-from .pairs import close_pairs
 
 #: Sectors of directions around a triangle's centre; a hair looks at the two nearest its direction.
 SECTORS = 16
@@ -135,11 +133,11 @@ class ReachTable:
         return np.minimum(self.free[tri, sector], self.free[tri, other])
 
 
-#: Up to this many (triangle, sample) pairs, every pair is looked at by matrix products: a small
-#: mesh's pairs cost less so than searching them out.
+#: (triangle, sample) pairs looked at at once by matrix products: all of a small mesh's, and on a
+#: large one those of the triangles in one cube a reach wide against the samples in the 27 cubes
+#: about it (faster so than searching the pairs out one by one: on a sphere of 327,680 faces whose
+#: hairs reach 26 edges, 3.5 s against 15 s).
 DENSE_PAIRS = 1 << 22
-#: Candidate (centre, sample) pairs a large mesh's table looks at at once (bounds its memory).
-PAIRS_PER_BLOCK = 1 << 22
 
 
 def _blocked_reach(free: np.ndarray, centre: np.ndarray, normal: np.ndarray, first: np.ndarray,
@@ -147,74 +145,89 @@ def _blocked_reach(free: np.ndarray, centre: np.ndarray, normal: np.ndarray, fir
                    samples: np.ndarray, points: np.ndarray, radius: float, rise: float) -> None:
     """Lower ``free`` (k, SECTORS) in place to the distance of every blocking skin sample from each
     centre (k, 3) in its sector, past ``near`` (k,); ``tilt`` (k,) radians taken off the lift and
-    the fall (None: none). Blocks of centres whose candidate pairs stay under
-    :data:`PAIRS_PER_BLOCK`; the minimum does not depend on them."""
+    the fall (None: none). Blocks of centres against their candidate samples
+    (:func:`_pair_blocks`); the minimum does not depend on them."""
     at = points[samples]
-    dense = len(centre) * len(at) <= DENSE_PAIRS
-    blocks = [np.arange(len(centre))] if dense else _pair_blocks(centre, at, radius)
-    for rows in blocks:
-        i, j, x, y, height = _relief(centre[rows], normal[rows], first[rows], second[rows], at,
-                                     radius, dense)
-        i = rows[i]
-        flat = np.sqrt(x * x + y * y)
-        # Slopes compared as tangents (no arctan over every pair). Within a couple of edges the
-        # shape is the root face's (root_tilt): the points' angles there are the mesh's facets,
-        # not the skin's bends.
-        if tilt is None:
-            lift, fall = np.tan(rise - RISE_MARGIN), np.tan(FALL_ANGLE)
-        else:
-            lift, fall = np.tan(rise - RISE_MARGIN - tilt[i]), np.tan(np.maximum(FALL_ANGLE - tilt[i], 0.0))
-        rises = height > lift * flat
-        falls = np.flatnonzero(height < -fall * flat)
+    for rows, cols in _pair_blocks(centre, at, radius):
+        i, j, x, y, height, flat, falls = _rising_or_falling(centre[rows], normal[rows], first[rows],
+                                                      second[rows], at[cols], radius, rise,
+                                                      None if tilt is None else tilt[rows])
+        i, j = rows[i], cols[j]
         # Skin falls away only where it faces the same way: the far side of a leg or an ear
         # lies below the tangent plane too, and a straight hair passes far over it.
-        rises[falls] = np.einsum("ij,ij->i", normals[samples[j[falls]]], normal[i[falls]]) > FACING
-        blocked = np.flatnonzero(rises)
+        falls = np.flatnonzero(falls)
+        blocked = np.ones(len(i), dtype=bool)
+        blocked[falls] = np.einsum("ij,ij->i", normals[samples[j[falls]]], normal[i[falls]]) > FACING
+        blocked = np.flatnonzero(blocked)
         i, x, y, height, flat = i[blocked], x[blocked], y[blocked], height[blocked], flat[blocked]
         distance = np.hypot(flat, height)
         far = distance > near[i]
         np.minimum.at(free.reshape(-1), i[far] * SECTORS + _sector(x[far], y[far]), distance[far])
 
 
-def _pair_blocks(centre: np.ndarray, points: np.ndarray, radius: float) -> list[np.ndarray]:
-    """Runs of the centres whose candidates (the points in the 27 cubes ``radius`` wide about
-    each one's cube) add up to about :data:`PAIRS_PER_BLOCK` at most (at least one centre a run)."""
+def _pair_blocks(centre: np.ndarray, points: np.ndarray, radius: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(rows, cols): blocks of the centres and the points each block is measured against, every
+    point within ``radius`` of a centre among its block's, at most about :data:`DENSE_PAIRS`
+    (rows × cols) a block: all at once when that few, else the centres of each cube ``radius``
+    wide (in runs) against the points in the 27 cubes about it."""
+    if len(centre) * len(points) <= DENSE_PAIRS:
+        return [(np.arange(len(centre)), np.arange(len(points)))]
     low = np.minimum(centre.min(axis=0), points.min(axis=0))
     dims = np.floor((np.maximum(centre.max(axis=0), points.max(axis=0)) - low) / radius).astype(np.int64) + 3
     key = lambda cell: (cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]  # noqa: E731
-    occupied, count = np.unique(key(np.floor((points - low) / radius).astype(np.int64) + 1), return_counts=True)
-    cell = np.floor((centre - low) / radius).astype(np.int64) + 1
-    candidates = np.zeros(len(centre), dtype=np.int64)
-    for offset in np.stack(np.meshgrid(*[np.arange(-1, 2)] * 3, indexing="ij"), axis=-1).reshape(-1, 3):
-        k = key(cell + offset)
-        at = np.minimum(np.searchsorted(occupied, k), len(occupied) - 1)
-        candidates += np.where(occupied[at] == k, count[at], 0)
-    return bounded_runs(candidates, PAIRS_PER_BLOCK)
+    point_key = key(np.floor((points - low) / radius).astype(np.int64) + 1)
+    by_point = np.argsort(point_key, kind="stable")
+    point_key = point_key[by_point]
+    centre_key = key(np.floor((centre - low) / radius).astype(np.int64) + 1)
+    by_centre = np.argsort(centre_key, kind="stable")
+    cells, begin = np.unique(centre_key[by_centre], return_index=True)
+    end = np.append(begin[1:], len(centre))
+    # The 27 cubes about a cube are 9 runs of 3 consecutive keys: each run's points are consecutive.
+    column = np.array([(dx * dims[1] + dy) * dims[2] for dx in (-1, 0, 1) for dy in (-1, 0, 1)])
+    lo = np.searchsorted(point_key, cells[:, None] + column - 1)
+    hi = np.searchsorted(point_key, cells[:, None] + column + 2)
+    blocks = []
+    for c in range(len(cells)):
+        cols = np.sort(by_point[np.concatenate([np.arange(a, b) for a, b in zip(lo[c], hi[c])])])
+        if not len(cols):
+            continue
+        rows = by_centre[begin[c]:end[c]]
+        step = max(1, DENSE_PAIRS // len(cols))
+        blocks.extend((np.sort(rows[k:k + step]), cols) for k in range(0, len(rows), step))
+    return blocks
 
 
-def _relief(centre: np.ndarray, normal: np.ndarray, first: np.ndarray, second: np.ndarray,
-            points: np.ndarray, radius: float, dense: bool) -> tuple[np.ndarray, ...]:
-    """The skin points within ``radius`` of each triangle's centre, in that centre's frame.
+def _rising_or_falling(centre: np.ndarray, normal: np.ndarray, first: np.ndarray, second: np.ndarray,
+                       points: np.ndarray, radius: float, rise: float, tilt: np.ndarray | None
+                       ) -> tuple[np.ndarray, ...]:
+    """The skin points within ``radius`` of each centre that rise above the line at ``rise``
+    (radians, less ``tilt`` (k,) of each centre) or fall below :data:`FALL_ANGLE` (less the tilt),
+    in that centre's frame, by matrix products in float32 (a table of hair lengths needs no more).
 
     Returns ``i``, ``j`` (q,) the centre and the point of each pair; ``x``, ``y``, ``height`` (q,)
-    the point's offset along ``first``, ``second`` and ``normal`` (scene units). A small mesh's
-    pairs (``dense``) come from matrix products in float32 (a table of hair lengths needs no more),
-    a large one's from :func:`.pairs.close_pairs`.
+    the point's offset along ``first``, ``second`` and ``normal`` (scene units); ``flat`` (q,)
+    ``hypot(x, y)``; ``falls`` (q,) bool, the point falls (else it rises).
     """
-    if dense:
-        frame = np.concatenate([first, second, normal]).astype(np.float32)        # (3m, 3)
-        offset = frame @ points.T.astype(np.float32)
-        offset -= np.einsum("ij,ij->i", frame, np.tile(centre, (3, 1)).astype(np.float32))[:, None]
-        x, y, height = np.split(offset, 3)
-        close = x * x
-        close += y * y
-        close += height * height
-        i, j = np.nonzero(close < np.float32(radius * radius))
-        return i, j, x[i, j], y[i, j], height[i, j]
-    i, j = close_pairs(centre, radius, points)
-    gap = points[j] - centre[i]
-    return (i, j, np.einsum("ij,ij->i", gap, first[i]), np.einsum("ij,ij->i", gap, second[i]),
-            np.einsum("ij,ij->i", gap, normal[i]))
+    frame = np.concatenate([first, second, normal]).astype(np.float32)        # (3m, 3)
+    offset = frame @ points.T.astype(np.float32)
+    offset -= np.einsum("ij,ij->i", frame, np.tile(centre, (3, 1)).astype(np.float32))[:, None]
+    x, y, height = np.split(offset, 3)
+    close = x * x
+    close += y * y
+    close += height * height
+    close = close < np.float32(radius * radius)
+    flat = np.sqrt(x * x + y * y)
+    # Slopes compared as tangents (no arctan over every pair). Within a couple of edges the
+    # shape is the root face's (root_tilt): the points' angles there are the mesh's facets,
+    # not the skin's bends.
+    if tilt is None:
+        lift, fall = np.tan(rise - RISE_MARGIN), np.tan(FALL_ANGLE)
+    else:
+        lift = np.tan(rise - RISE_MARGIN - tilt)[:, None]
+        fall = np.tan(np.maximum(FALL_ANGLE - tilt, 0.0))[:, None]
+    falls = height < -fall * flat
+    i, j = np.nonzero(close & (falls | (height > lift * flat)))
+    return i, j, x[i, j], y[i, j], height[i, j], flat[i, j], falls[i, j]
 
 
 def _sector(x: np.ndarray, y: np.ndarray) -> np.ndarray:

@@ -52,7 +52,7 @@ class Skin:
     direction, normal : (h, 3) the field's unit direction and the smooth normal at the roots.
     reach : which hairs a straight line draws well (:class:`.reach.ReachTable`); None for a short
         coat (:func:`.coat.grows_over_skin`): every hair is drawn straight, turned up to clear the
-        faces ahead (:meth:`tilt`).
+        faces ahead (:meth:`tilt`); None under gravity too (every hair is a streamline).
     down : (3,) unit mesh-local −upAxis; gravity : 0…1 (every hair is a streamline under gravity).
     moves : edges a foot may cross per step (:func:`walk_moves`, the coat's).
     lean : (m,) and (m, 3) radians, the most any root's hair on each triangle may need to turn up
