@@ -125,7 +125,7 @@ class TangentField:
         """(h, 3) unit smooth normals at points ``barycentric`` (h, 3) of triangles ``triangle`` (h,)."""
         # Rows are gathered by np.take: several times faster than fancy indexing, the same values.
         corners = np.take(mesh.triangles, np.asarray(triangle, dtype=np.int64), axis=0)
-        blend = np.einsum("hk,hki->hi", barycentric, np.take(self.vertex_normals, corners, axis=0))
+        blend = geometry.corner_blend(self, "vertex_normals", corners, barycentric)
         # Opposite normals at the corners (a fold) can cancel: the face's own normal is then the skin's.
         folded = ~(geometry.row_norms(blend) > 1e-6)
         if folded.any():
@@ -158,7 +158,7 @@ class TangentField:
         longest = geometry.row_norms(self.vertex_vectors)[mesh.triangles].max(axis=1, initial=0.0)
         tiny = VANISHING_FRACTION * longest[triangle]
         vectors = geometry.project_to_tangent(
-            np.einsum("hk,hki->hi", barycentric, np.take(self.vertex_vectors, corner_index, axis=0)), normals)
+            geometry.corner_blend(self, "vertex_vectors", corner_index, barycentric), normals)
         vanished = geometry.row_norms(vectors) <= tiny
         idle = np.isin(mesh.triangle_component[triangle], self.unconstrained_components)
         vanished &= ~idle

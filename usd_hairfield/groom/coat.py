@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..memo import PerObject
-from ..mesh.geometry import normalize_rows, project_to_tangent, row_norms, triangle_areas, vertex_normals
+from ..mesh.geometry import corner_blend, normalize_rows, project_to_tangent, row_norms, triangle_areas, vertex_normals
 from ..mesh.topology import TriMesh
 from ..schema import tokens
 from .budget import capped_hairs, check_budget, estimate_hairs
@@ -227,9 +227,9 @@ def grow_hairs(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, index:
     tri = np.take(plan.root_triangle, index).astype(np.int64)
     bary = np.take(plan.root_barycentric, index, axis=0)
     corners = np.take(mesh.triangles, tri, axis=0)
-    root = np.einsum("ij,ijk->ik", bary, np.take(mesh.points, corners, axis=0))
+    root = corner_blend(mesh, "points", corners, bary)
     if request.method == "wind":
-        normal = normalize_rows(np.einsum("ij,ijk->ik", bary, np.take(plan.smooth_normals, corners, axis=0)))
+        normal = normalize_rows(corner_blend(plan, "smooth_normals", corners, bary))
         wanted = np.broadcast_to(np.asarray(request.wind_direction, dtype=np.float64), normal.shape)
         direction = tangent_directions(wanted, normal)
     else:

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import ConstraintError
-from ..mesh.geometry import triangle_areas, valid_triangles
+from ..mesh.geometry import corner_blend, triangle_areas, valid_triangles
 from ..mesh.topology import TriMesh
 from ..schema import rules, tokens
 from .presets import preset_density
@@ -178,7 +178,7 @@ def density_field(mesh: TriMesh, request: CoatRequest, rng: np.random.Generator 
     # holds a few dozen of them.
     ptri = np.repeat(np.arange(len(area)), spread(n_probes, area, rng))
     pbary = uniform_barycentric(rng, len(ptri))
-    ppos = np.einsum("ij,ijk->ik", pbary, mesh.points[mesh.triangles[ptri]])
+    ppos = corner_blend(mesh, "points", np.take(mesh.triangles, ptri, axis=0), pbary)
     pdensity = np.einsum("ij,ij->i", corner[ptri], pbary)
     parea = np.full(len(ptri), area.sum() / len(ptri))
     tree = cKDTree(ppos)

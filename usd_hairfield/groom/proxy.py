@@ -18,6 +18,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..mesh.geometry import corner_blend
 from .density import DensityField
 from .roots import dart_throw, on_skin
 from .surface_pairs import TrianglePlanes
@@ -51,7 +52,7 @@ def proxy_subset(density: DensityField, root_triangle: np.ndarray, root_barycent
     candidates = np.floor((np.arange(picked) + rng.random()) * (n / picked)).astype(np.int64)
     tri, bary = root_triangle[candidates], root_barycentric[candidates]
     mesh = density.mesh
-    pos = np.einsum("ij,ijk->ik", bary, mesh.points[mesh.triangles[tri]])
+    pos = corner_blend(mesh, "points", np.take(mesh.triangles, tri, axis=0), bary)
     rho = density.at(tri, bary, pos) * (wanted / density.expected_hairs)   # proxy hairs/mm²
     radius = PROXY_RADIUS_FACTOR / np.sqrt(np.maximum(rho, 1e-300)) / density.mm_per_unit
     kept = dart_throw(pos, radius, np.zeros((0, 3)), np.zeros(0), wanted, rng,

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ConstraintError
-from ..mesh.geometry import barycentric_points
+from ..mesh.geometry import corner_blend
 from .density import DensityField
 from .pairs import close_pairs
 from .sampling import allocate, spread, triangle_points
@@ -377,19 +377,19 @@ def draw_candidates(density: DensityField, n: int, rng: np.random.Generator,
     triangles = np.arange(len(density.upper)) if triangles is None else triangles
     proposal = density.upper[triangles] * density.area_mm2[triangles]
     expected = density.area_mm2[triangles] @ density.corner[triangles].mean(axis=1)
-    corners = density.mesh.points[density.mesh.triangles[triangles]]
+    mesh = density.mesh
     if density.uniform_per_triangle:
         # The density is its upper bound on every triangle: proposals are the points, none is thinned.
         local, bary = triangle_points(rng, spread(n, proposal, rng), stratified)
         tri = triangles[local]
-        return tri, bary, barycentric_points(corners, local, bary), density.upper[tri]
+        return tri, bary, corner_blend(mesh, "points", np.take(mesh.triangles, tri, axis=0), bary), density.upper[tri]
     parts, have = [], 0
     while have < n:
         # Thinning keeps about expected / Σ proposal of them: draw a little more than that.
         draw = int(np.ceil((n - have) * proposal.sum() / expected * 1.05)) + 16
         local, bary = triangle_points(rng, spread(draw, proposal, rng), stratified)
         tri = triangles[local]
-        pos = barycentric_points(corners, local, bary)
+        pos = corner_blend(mesh, "points", np.take(mesh.triangles, tri, axis=0), bary)
         value = density.at(tri, bary, pos)
         accept = rng.random(len(tri)) * density.upper[tri] < value
         parts.append((tri[accept], bary[accept], pos[accept], value[accept]))

@@ -28,19 +28,28 @@ def triangle_corners(mesh: TriMesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return tuple(mesh.points[mesh.triangles[:, k]] for k in range(3))
 
 
-def barycentric_points(corners: np.ndarray, tri: np.ndarray, bary: np.ndarray) -> np.ndarray:
-    """(h, 3) the points at barycentric coordinates ``bary`` (h, 3) in triangles ``tri`` (h,) whose
-    corners are ``corners`` (m, 3, 3).
+#: Contiguous columns of the per-vertex arrays blended at triangle corners (:func:`corner_blend`).
+_COLUMNS = PerObject()
 
-    Axis by axis from one column per corner: twice as fast as one einsum over the (h, 3, 3) gathered
-    corners, with the same sums in the same order (the same bits).
+
+def corner_blend(owner, name: str, corners: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """(h, d) float64 ``Σ_k weights[:, k] · values[corners[:, k]]`` of the per-vertex array
+    ``values = getattr(owner, name)`` (n, d) (a mesh's ``points``, a field's ``vertex_normals``):
+    its values at the corners ``corners`` (h, 3) of points with barycentric ``weights`` (h, 3).
+
+    Axis by axis, from the array's columns made contiguous once per owner (whose arrays do not
+    change): no (h, 3, d) gathered temporary, which cost more than the sums, and the same sums in
+    the same order as ``einsum("hk,hki->hi")`` over that gather (the same bits).
     """
-    by_axis = np.ascontiguousarray(corners.transpose(2, 1, 0))           # (axis, corner, m)
-    points = np.empty((len(tri), 3))
-    for axis, column in enumerate(by_axis):
-        points[:, axis] = (bary[:, 0] * column[0][tri] + bary[:, 1] * column[1][tri]
-                           + bary[:, 2] * column[2][tri])
-    return points
+    columns = _COLUMNS.get(owner, lambda: np.ascontiguousarray(
+        np.asarray(getattr(owner, name), dtype=np.float64).T), name)
+    index = [np.take(corners, k, axis=1) for k in range(3)]
+    weight = [np.take(weights, k, axis=1) for k in range(3)]
+    out = np.empty((len(corners), len(columns)))
+    for axis, column in enumerate(columns):
+        out[:, axis] = (weight[0] * np.take(column, index[0]) + weight[1] * np.take(column, index[1])
+                        + weight[2] * np.take(column, index[2]))
+    return out
 
 
 def triangle_areas(mesh: TriMesh) -> np.ndarray:

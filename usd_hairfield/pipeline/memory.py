@@ -10,15 +10,15 @@ no-op.
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 import functools
 
 
 @functools.cache
 def _trim():
-    name = ctypes.util.find_library("c")
+    # The process's own symbols include the C library's: no search for it (``ctypes.util`` runs
+    # ``ldconfig`` in a child process, and loads ``subprocess`` to do so).
     try:
-        return ctypes.CDLL(name).malloc_trim if name else None
+        return ctypes.CDLL(None).malloc_trim
     except (OSError, AttributeError):
         return None
 
