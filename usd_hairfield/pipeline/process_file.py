@@ -65,7 +65,11 @@ def process(input_path: str | os.PathLike, hair_layer: str | os.PathLike | None 
         motion.prepare(mesh_jobs)
         solved = (tasks.map(solve_job, mesh_jobs) if opts.scheduler
                   else parallel_map(solve_job, mesh_jobs, jobs))
-        release_free_memory()                           # the planning's temporaries
+        # The planning's temporaries go back to the system only before a coat of several chunks:
+        # a single chunk's growth reuses those pages at once, where handing them back made it
+        # fault them in again (the mouse: 8k of its 66k page faults).
+        if any(len(chunk_ranges(mesh.plan.n_hairs)) > 1 for mesh in solved):
+            release_free_memory()
         results = []
         with Progress(sum(mesh.plan.n_hairs for mesh in solved) or 1, "usdhair: grooming",
                       enabled=opts.progress) as bar:
