@@ -31,3 +31,27 @@ def test_reach_table_of_a_fine_mesh_stays_small_and_free_over_a_sphere():
     normal = centre / np.linalg.norm(centre, axis=1)[:, None]
     assert np.allclose(np.linalg.norm(table.first, axis=1), 1.0)
     assert np.abs(np.einsum("ij,ij->i", table.first, normal)).max() < 0.1
+
+
+def test_the_last_pass_never_judges_a_point_beyond_its_grid_s_reach():
+    # A grid four edges wide lists every face within four edges of a point, and some beyond: the
+    # nearest of those need not be the nearest face, and a point seven edges over a sphere was
+    # judged behind one of them (134 of 20,000) and pulled down to it. Beyond the cells' width
+    # nothing is reported: the point is at least that far from the skin.
+    from meshes import icosphere as sphere
+    from usd_hairfield.groom.clearance import face_grid, keep_outside
+    from usd_hairfield.mesh.geometry import median_edge_length
+
+    mesh = sphere(6, radius=1.0)
+    edge = median_edge_length(mesh)
+    grid = face_grid(mesh, 4.0 * edge)
+    d = np.random.default_rng(0).normal(size=(20000, 3))
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    found, closest, _ = grid.nearest(d * (1.0 + 7.0 * edge))
+    assert not found.any()
+    found, closest, _ = grid.nearest(d * (1.0 + 2.0 * edge))
+    assert found.all()
+    np.testing.assert_allclose(np.linalg.norm(d * (1.0 + 2.0 * edge) - closest, axis=1), 2.0 * edge, rtol=0.01)
+    # hairs standing straight out of the sphere, seven edges long in segments of one, keep every point
+    lines = d[:500, None] * (1.0 + edge * np.arange(8.0))[None, :, None]
+    np.testing.assert_array_equal(keep_outside(grid, lines, np.full(500, 0.05 * edge)), lines)

@@ -85,7 +85,8 @@ class FaceGrid:
     def nearest(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The nearest face point of points ``q`` (k, 3) among the faces in their 27 cells.
 
-        Returns ``found`` (k,) bool (a face within reach), ``closest`` (k, 3) the point on it and
+        Returns ``found`` (k,) bool (a face within the cells' width; none is reported beyond it),
+        ``closest`` (k, 3) the point on it and
         ``normal`` (k, 3) the face's normal (see the module docstring for faces equally near).
 
         With a :attr:`finer` grid (itself perhaps with a finer one), its cells answer first: a
@@ -107,6 +108,9 @@ class FaceGrid:
         for run in bounded_runs(pairs, PAIRS_PER_BLOCK):
             at = rest[run]
             found[at], closest[at], normal[at] = self._nearest(q[at])
+        # Every face within a cell's width of a point is listed in its cell, not every one beyond:
+        # a farther nearest listed face need not be the nearest, nor the side of it the point's side.
+        found[rest] &= row_norms(q[rest] - closest[rest]) <= self.cell * (1 + 1e-9)
         return found, closest, normal
 
     def _nearest(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
