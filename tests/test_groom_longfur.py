@@ -170,16 +170,27 @@ def test_long_haired_mouse_lies_outside_its_body(tmp_path, monkeypatch):
     np.testing.assert_allclose(_lengths(points, roots), _lengths(drawn, roots), rtol=0.03)
 
 
-def test_short_coated_mouse_has_few_points_inside_its_body(tmp_path):
+def test_short_coated_mouse_has_no_point_inside_its_body(tmp_path, monkeypatch):
     # Drawn straight in their roots' frames, 48 of these 6,000 points (0.8 %) lay inside the
     # faceted body, most of them the first point, under the root's own face. Turned up to clear it
-    # and the valley ahead, 9 do (0.15 %): the rest lie at folds farther off (ears, legs beside
-    # the belly), which only the long coat's last pass catches.
+    # and the valley ahead, 9 did (0.15 %), at folds farther off (ears, legs beside the belly);
+    # the hairs that still cross a face are now turned up until they clear it: none.
+    from usd_hairfield.groom import streamlines
+
     mesh, points, counts, _ = _mouse_hair(tmp_path, 1.0)
     roots = np.cumsum(counts) - counts
     free = np.setdiff1d(np.arange(len(points)), roots)
     sample = np.random.default_rng(0).choice(free, 6000, replace=False)
-    assert (_winding(points[sample], mesh) > 0.5).sum() <= 18
+    assert (_winding(points[sample], mesh) > 0.5).sum() == 0
+    # against the same coat drawn without the crossing test: some were inside, every hair keeps
+    # its length, and few hairs move
+    monkeypatch.setattr(streamlines.Skin, "keep_drawn_outside", lambda self, *args: None)
+    _, drawn, drawn_counts, _ = _mouse_hair(tmp_path, 1.0)
+    np.testing.assert_array_equal(drawn_counts, counts)
+    assert (_winding(drawn[sample], mesh) > 0.5).sum() > 0
+    np.testing.assert_allclose(_lengths(points, roots), _lengths(drawn, roots), rtol=1e-5)
+    moved = np.unique(np.searchsorted(roots, np.flatnonzero((points != drawn).any(axis=1)), side="right"))
+    assert 0 < len(moved) < 0.02 * len(counts)
 
 
 def _lengths(points, roots):

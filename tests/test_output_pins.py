@@ -34,7 +34,7 @@ PINNED_HAIR_LAYERS = {
     "kappa0_plane": "a07ff0bcda3b6c775c0ac09384fe1595f9458102d85b6ff4ef4e5df48882204a",
     "kappa1_icosphere": "beaa47e177531f9afa969c7ab8c240f586bcb53ffcb537e93fd78b9a8b6c4e4b",
     "kappa2_sphere": "83ee8feee62ddbf318a928c547831829a010f42f531d9793c39d889fb1b6f2c5",
-    "kappa3_mouse": "f1baf6f225c4cc9a6f1cc075a47ef635ea4ed8d7331f9a526a84112803c1f913",
+    "kappa3_mouse": "59a9f3303f2d59f9a6119429ae4ad8fc12449bb1208d1495960d640cdbe099b5",
     "regions_maps_guides": "b47b13bb662f36230c10e0cbd8685b074742017ad9d762e098bc7a467121b81a",
 }
 PINNED_DIRECTION_MAP = "2fd2fe7c25af1dc8bc849abe107aa734ae0635b38a4d69089833ed42ff7a2fa4"

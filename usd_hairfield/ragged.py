@@ -31,3 +31,12 @@ def bounded_runs(counts: np.ndarray, most: int) -> list[np.ndarray]:
     total = int(ends[-1]) if len(ends) else 0
     cuts = np.unique(np.searchsorted(ends, np.arange(most, total, most), side="right"))
     return [run for run in np.split(np.arange(len(ends)), cuts) if len(run)]
+
+
+def padded_runs(rows: np.ndarray, start: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Runs ``rows[start[i]:start[i] + counts[i]]`` (counts ≥ 1) as one (k, n, …) array, n the longest
+    run, the shorter ones repeating their last row; and the (k, n) indices into ``rows`` it took."""
+    if not len(start):
+        return rows[:0][:, None], np.zeros((0, 1), dtype=np.int64)
+    at = start[:, None] + np.minimum(np.arange(counts.max()), counts[:, None] - 1)
+    return rows[at], at

@@ -24,7 +24,7 @@ from ..memo import PerObject
 from ..mesh.closest import closest_on_triangles
 from ..mesh.geometry import median_edge_length, normalize_rows, row_norms, triangle_normals
 from ..mesh.topology import TriMesh
-from ..ragged import bounded_runs, ragged_arange
+from ..ragged import bounded_runs, padded_runs, ragged_arange
 
 #: Rounds of lift and turn back to the segment's length; a segment still low after them leaves its
 #: start along its end's nearest face's normal (every segment keeps its length).
@@ -247,8 +247,8 @@ def keep_runs_outside(grid: FaceGrid, points: np.ndarray, start: np.ndarray, cou
     every other point keeps its bytes."""
     if not len(start):
         return
-    at = start[:, None] + np.minimum(np.arange(counts.max()), counts[:, None] - 1)    # ends repeat
-    lines = points[at].astype(np.float64)
+    lines, at = padded_runs(points, start, counts)
+    lines = lines.astype(np.float64)
     moved = keep_outside(grid, lines, clearance).astype(np.float32)
     changed = (moved != points[at]).any(axis=2)
     points[at[changed]] = moved[changed]

@@ -276,7 +276,8 @@ def skin_of(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, tri: np.ndarray,
     (:func:`grows_over_skin`): its hairs are drawn straight, turned up to clear the faces ahead."""
     skin = coat_skin(mesh, field, plan, table, lift)
     return Skin(mesh, field, tri, bary, root, direction, normal, skin.reach, skin.down,
-                float(plan.request.gravity), skin.moves, skin.lean, skin.faces, skin.checked_length)
+                float(plan.request.gravity), skin.moves, skin.lean, skin.faces, skin.checked_length,
+                skin.straight_reach, skin.pass_cell)
 
 
 @dataclass(frozen=True, eq=False)
@@ -290,6 +291,8 @@ class CoatSkin:
     lean: tuple[np.ndarray, np.ndarray]
     faces: FaceGrid | None
     checked_length: float
+    straight_reach: float
+    pass_cell: float
 
 
 _COAT_SKINS = PerObject()
@@ -310,15 +313,17 @@ def _build_coat_skin(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, table: 
     present = np.bincount(plan.type_id, minlength=len(plan.types)) > 0
     reach, rise = coat_reach(table, present, lift)
     checked = checked_length(mesh)
-    if not grows_over_skin(plan, reach, checked):
-        return CoatSkin(None, down, 0, lean, None, np.inf)
     # The last pass's cells hold a streamline's longest segment (its pieces' jitter at the extremes)
     # and the thickest hair's radius; a coat with no hair as long as the pass checks needs none.
+    # The straight hairs it does not check are decided on their points against the faces that rise
+    # in their way (:mod:`.crossing`), of a short coat every hair.
     radius = 0.5 * float(np.max((table.diameter_mean + SIZE_CUT * table.diameter_std_dev)[present], initial=0.0))
     longest = reach * (1.0 + PIECE_JITTER) / (1.0 - PIECE_JITTER) / LAID_SEGMENTS
+    if not grows_over_skin(plan, reach, checked):
+        return CoatSkin(None, down, 0, lean, None, np.inf, reach, reach + radius)
     faces = face_grid(mesh, longest + radius) if reach > checked else None
     return CoatSkin(reach_table(mesh, reach, rise), down, walk_moves(mesh, reach / LAID_SEGMENTS),
-                    lean, faces, checked)
+                    lean, faces, checked, checked, checked + radius)
 
 
 def grow_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -> Coat:

@@ -181,14 +181,30 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
     # copies hold half the memory and broadcast along the grids' rows.
     root32, direction32, normal32 = (np.ascontiguousarray(a[drawn].T, dtype=np.float32)
                                      for a in (root, direction, normal))
-    _drawn(root32, direction32, normal32, type_id[drawn], hair[drawn], salt, table,
-           lift, length[drawn], diameter[drawn], pieces[drawn], tilt, out.part(drawn))
+    xyz = _drawn(root32, direction32, normal32, type_id[drawn], hair[drawn], salt, table,
+                 lift, length[drawn], diameter[drawn], pieces[drawn], tilt, out.part(drawn), skin is not None)
     if skin is not None:
         # Long straight hairs go through the streamlines' last pass too (a fold, a leg by the belly
-        # may lie in their way); the others keep their bytes and cost nothing.
+        # may lie in their way); the others are turned up where they cross the skin.
         rows = np.arange(len(type_id))[drawn]
-        rows = rows[length[rows] > skin.checked_length]
-        skin.keep_runs_outside(out.points, out.start[rows], counts[rows], 0.5 * diameter[rows])
+        checked = length[rows] > skin.checked_length
+        long = rows[checked]
+        skin.keep_runs_outside(out.points, out.start[long], counts[long], 0.5 * diameter[long])
+        short = np.flatnonzero(~checked)          # among the drawn hairs
+
+        def turned(at: np.ndarray, turn: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            """The points (runs) and grid coordinates of drawn hairs ``short[at]`` turned up by
+            ``turn`` radians more."""
+            k, r = short[at], rows[short[at]]
+            curves = Curves(counts[r])
+            grid = _drawn(root32[:, k], direction32[:, k], normal32[:, k], type_id[r], hair[r], salt,
+                          table, lift, length[r], diameter[r], pieces[r],
+                          turn + (tilt[k] if tilt is not None else 0.0), curves.part(slice(None)), True)
+            return curves.points, grid
+
+        r = rows[short]
+        skin.keep_drawn_outside(out.points, out.start[r], counts[r], xyz[:, :, short], r,
+                                0.5 * diameter[r], turned)
     rows = np.flatnonzero(laid)
     if len(rows):
         grid = _segments(type_id[rows], hair[rows], salt, table, lift, length[rows], pieces[rows],
@@ -318,10 +334,11 @@ def running_sum(steps: np.ndarray, out: np.ndarray) -> np.ndarray:
 
 
 def _drawn(root, direction, normal, type_id, hair, salt, table, lift, length, diameter, pieces, tilt,
-           part: "_Part") -> None:
+           part: "_Part", keep: bool = False) -> np.ndarray | None:
     """Hairs drawn in their root's frame, written into ``part``; ``root``, ``direction`` and
     ``normal`` (3, h) float32, one row per coordinate; ``tilt`` (h,) radians added to the
-    elevations of a hair (None or 0: as drawn)."""
+    elevations of a hair (None or 0: as drawn). With ``keep``, returns the (3, points, h) float32
+    coordinates of the (point, hair) grid (a shorter hair's column repeats its tip)."""
     grid = _segments(type_id, hair, salt, table, lift, length, pieces)
     elevation = grid.elevation
     if tilt is not None:
@@ -342,14 +359,18 @@ def _drawn(root, direction, normal, type_id, hair, salt, table, lift, length, di
     del step, elevation
 
     # Points one coordinate at a time on the (point, hair) grid, then gathered hair after hair.
+    xyz = np.empty((3,) + ahead.shape, dtype=np.float32) if keep else None
     coordinate, rise = np.empty_like(ahead), np.empty_like(up)
     for axis in range(3):
+        if keep:
+            coordinate = xyz[axis]
         np.multiply(ahead, direction[axis], out=coordinate)
         coordinate += np.multiply(up, normal[axis], out=rise)
         coordinate += root[axis]             # + 0 at the root: exactly the root
         part.put_points(axis, coordinate)
     del ahead, up, coordinate, rise           # before the widths' temporaries
     part.put_widths(_widths(grid.along, diameter, type_id, table))
+    return xyz
 
 
 def _widths(along, diameter, type_id, table) -> np.ndarray:

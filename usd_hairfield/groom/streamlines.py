@@ -28,7 +28,9 @@ import numpy as np
 
 from ..mesh.geometry import median_edge_length, normalize_rows, project_to_tangent, row_norms
 from ..mesh.topology import TriMesh
-from .clearance import FaceGrid, keep_outside, keep_runs_outside
+from ..ragged import ragged_arange
+from .clearance import FaceGrid, face_grid, keep_outside, keep_runs_outside
+from .crossing import crossing_hairs, rising_faces, turn_until_clear
 from .reach import ReachTable, face_slope, may_tilt, root_tilt
 from .skin import clamp_weights, skin_walk
 
@@ -60,6 +62,9 @@ class Skin:
         (:func:`.clearance.keep_outside`); None when no hair is longer than ``checked_length``.
     checked_length : scene units: hairs longer than this go through that pass (streamlines, and
         straight hairs reaching skin beside their root's); :func:`checked_length`.
+    straight_reach : scene units, the longest straight hair not checked so: those are decided on
+        their points against the faces rising within that reach (:meth:`keep_drawn_outside`).
+    pass_cell : scene units, the cells of the last pass's grid for straight hairs no turn clears.
     """
 
     mesh: TriMesh
@@ -76,6 +81,8 @@ class Skin:
     lean: tuple[np.ndarray, np.ndarray]
     faces: FaceGrid | None
     checked_length: float
+    straight_reach: float
+    pass_cell: float
 
     def too_long(self, length: np.ndarray) -> np.ndarray:
         """(h,) bool: the hairs of ``length`` (h,) scene units a straight line does not draw well —
@@ -90,6 +97,33 @@ class Skin:
                           clearance: np.ndarray) -> None:
         """:func:`.clearance.keep_runs_outside` against this skin."""
         keep_runs_outside(self.faces, points, start, counts, clearance)
+
+    def keep_drawn_outside(self, points: np.ndarray, start: np.ndarray, counts: np.ndarray,
+                           xyz: np.ndarray, rows: np.ndarray, clearance: np.ndarray, draw) -> None:
+        """Straight hairs ``rows`` (k,), stored as runs ``points[start:start + counts]`` (P, 3) float32
+        and drawn on the (3, points, k) grid ``xyz``, that cross the skin are turned up in their own
+        plane just enough to clear it (:func:`.crossing.turn_until_clear`; ``draw(at, turn)`` gives
+        the runs and the grid of hairs ``at`` (indices into ``rows``) turned up by ``turn`` radians
+        more); the few that no turn clears, or whose points dip to their root's plane, go through
+        the last pass (:func:`.clearance.keep_runs_outside`, ``clearance`` (k,) their radii). In
+        place; every other hair keeps its bytes."""
+        if not len(rows):
+            return
+        faces = rising_faces(self.mesh, self.straight_reach)
+        tri = np.take(self.triangle, rows)
+        crosses, dips = crossing_hairs(faces, xyz, tri)
+        bad = np.flatnonzero(crosses)
+        turn = turn_until_clear(faces, tri[bad], lambda at, t: draw(bad[at], t)[1])
+        cleared = np.flatnonzero(np.isfinite(turn))
+        if len(cleared):
+            moved = bad[cleared]
+            run, offset = ragged_arange(counts[moved])
+            points[start[moved][run] + offset] = draw(moved, turn[cleared])[0]
+        rest = np.sort(np.concatenate([np.delete(bad, cleared), np.flatnonzero(dips)]))
+        if len(rest):
+            grid = self.faces if self.faces is not None and self.faces.cell >= self.pass_cell else \
+                face_grid(self.mesh, self.pass_cell)
+            keep_runs_outside(grid, points, start[rest], counts[rest], clearance[rest])
 
     def free(self, rows: np.ndarray) -> np.ndarray:
         """(k,) scene units: how long a straight hair may be from roots ``rows`` along their

@@ -1,0 +1,311 @@
+"""Which straight hairs cross the skin, decided exactly on their drawn points (SPEC §9).
+
+A hair drawn in its root's frame (:mod:`.shapes`) is a polyline from a root on triangle ``t``. It
+enters a closed skin, or passes through an open one, only through a face: testing every segment
+against every face would settle it, and three facts leave few (hair, face) pairs to test:
+
+* **Its root's plane.** A hair whose points (but the root) all lie above the plane of ``t`` lies in
+  that open half-space: it meets no face whose corners, those it shares with ``t`` aside, lie on or
+  below the plane (within :data:`FLAT`, on both counts). Per triangle, the faces within the coat's reach (bounding spheres) with a corner
+  above its plane are listed once per coat (:class:`RisingFaces`: 52 of the mouse's 1,688 a
+  triangle, none on a convex skin). A hair with a point on or below its root's plane is reported as
+  it is (:func:`crossing_hairs`' ``dips``); on the mouse none is.
+* **Boxes.** A segment that meets a face lies in the box of its hair's points, which then overlaps
+  the face's box and straddles the face's plane. Runs of :data:`RUN` hairs of a triangle are tested
+  by their joint box first, then hair by hair.
+* **The segments.** What is left is decided on the hair's own points: a segment meets the face where
+  its ends' heights over the face's plane differ in sign (or touch it) and the point between them
+  where the height is 0 lies in the face, both within :data:`MARGIN` (the points are float32).
+
+The hairs that cross are turned up in their own plane just enough to clear every face
+(:func:`turn_until_clear`); a hair that a right angle of turn does not clear is left to the caller.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..memo import PerObject
+from ..mesh.geometry import row_norms, triangle_normals
+from ..mesh.topology import TriMesh
+from ..ragged import bounded_runs, ragged_arange
+from .pairs import close_pairs
+
+#: Hairs of one triangle whose joint box is tested against a listed face before each hair's own.
+RUN = 16
+#: Fraction of a face's size within which a segment counts as meeting it (above, below or beside).
+MARGIN = 1e-5
+#: Fraction of a triangle's size within which a corner counts as on its plane (not above it), and a
+#: hair's point as dipping to it: the rounding of coplanar faces decides nothing.
+FLAT = 1e-7
+#: Up to this many (triangle, triangle) pairs the table looks at every one; above, it searches them.
+DENSE_PAIRS = 1 << 22
+#: Pairs looked at at once: (triangle, triangle) building the table, (hair, face) testing hairs.
+PAIRS_PER_BLOCK = 1 << 20
+#: Turns tried (radians, ascending) for a hair that crosses; the first that clears is then refined
+#: by halving towards the last that did not, :data:`REFINE` times.
+TURNS = np.radians([4.0, 8.0, 16.0, 32.0, 64.0, 90.0])
+REFINE = 3
+
+
+@dataclass(frozen=True, eq=False)
+class RisingFaces:
+    """Per triangle, the faces within ``reach`` of it with a corner above its plane (CSR lists).
+
+    Attributes
+    ----------
+    origin : (m, 3) corner 0 of every face; normal : (m, 3) unit face normals.
+    dual1, dual2 : (m, 3) the dual basis of each face's edges from corner 0 (barycentric weights of
+        corners 1 and 2 of a point in its plane are ``(q − origin)·dual``).
+    low, high : (3, m) each face's box (a row per axis), widened by :data:`MARGIN` of its size;
+        size : (m,); level : (m,) the planes' offsets along their normals.
+    first : (m + 1,) where each triangle's faces start in ``face`` (q,) int32.
+    """
+
+    origin: np.ndarray
+    normal: np.ndarray
+    dual1: np.ndarray
+    dual2: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
+    size: np.ndarray
+    level: np.ndarray
+    first: np.ndarray
+    face: np.ndarray
+
+    @classmethod
+    def of(cls, mesh: TriMesh, reach: float) -> "RisingFaces":
+        """The lists for hairs up to ``reach`` (scene units) long: a face is listed for ``t`` when
+        the triangles' bounding spheres lie within ``reach`` of each other and a corner of the face
+        that is not one of ``t``'s lies above the plane of ``t``."""
+        triangles = np.asarray(mesh.triangles, dtype=np.int64)
+        corners = np.asarray(mesh.points, dtype=np.float64)[triangles]
+        normal = triangle_normals(mesh)
+        centre = corners.mean(axis=1)
+        radius = row_norms(corners - centre[:, None]).max(axis=1, initial=0.0)
+        size = np.maximum(2.0 * radius, 1e-300)
+        e1, e2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
+        g11, g12, g22 = (np.einsum("ij,ij->i", a, b) for a, b in ((e1, e1), (e1, e2), (e2, e2)))
+        det = g11 * g22 - g12 * g12
+        inv = np.divide(1.0, det, out=np.zeros_like(det), where=det > 1e-300 * (g11 * g22 + 1e-300))
+        dual1 = (g22[:, None] * e1 - g12[:, None] * e2) * inv[:, None]
+        dual2 = (g11[:, None] * e2 - g12[:, None] * e1) * inv[:, None]
+        pad = (MARGIN * size)[:, None]
+        t, f = _rising_pairs(np.asarray(mesh.points, dtype=np.float64), triangles, normal,
+                             np.einsum("ij,ij->i", corners[:, 0], normal), centre, radius, float(reach))
+        order = np.lexsort((f, t))
+        t, f = t[order], f[order]
+        first = np.searchsorted(t, np.arange(len(corners) + 1))
+        return cls(corners[:, 0].copy(), normal, dual1, dual2, np.ascontiguousarray((corners.min(axis=1) - pad).T),
+                   np.ascontiguousarray((corners.max(axis=1) + pad).T), size,
+                   np.einsum("ij,ij->i", corners[:, 0], normal), first, f.astype(np.int32))
+
+    def listed(self, tri: np.ndarray) -> np.ndarray:
+        """(k,) how many faces each triangle ``tri`` (k,) lists."""
+        return np.take(self.first, tri + 1) - np.take(self.first, tri)
+
+
+def _rising_pairs(points, triangles, normal, level, centre, radius, reach) -> tuple[np.ndarray, np.ndarray]:
+    """(q,), (q,): every (t, f) of distinct triangles whose bounding spheres lie within ``reach``
+    and of which a corner of ``f`` not shared with ``t`` lies above the plane of ``t`` (``normal``,
+    ``level`` (m,): the planes' offsets along it) by more than :data:`FLAT` of ``t``'s size. A small mesh's pairs come from matrix products,
+    rows of triangles at a time; a large one's from :func:`.pairs.close_pairs`, in blocks."""
+    m = len(triangles)
+    flat = FLAT * 2.0 * radius
+    parts = []
+    if m * max(m, len(points)) <= DENSE_PAIRS:
+        # |c_t − c_f|² from a float32 product, its rounding covered by a slack of the squared extent.
+        c32 = centre.astype(np.float32)
+        squared = np.einsum("ij,ij->i", c32, c32)
+        slack = np.float32(1e-5 * float(np.abs(centre).max(initial=0.0)) ** 2)
+        apart = c32 @ c32.T
+        apart *= np.float32(-2.0)
+        apart += squared[:, None]
+        apart += squared[None]
+        bound = np.add.outer((radius + reach).astype(np.float32), radius.astype(np.float32))
+        np.square(bound, out=bound)
+        bound += slack
+        t, f = np.nonzero(apart <= bound)
+        del apart, bound
+        keep = t != f
+        t, f = t[keep], f[keep]
+        height = normal @ points.T - level[:, None]                     # (m, points)
+        height[np.arange(m)[:, None], triangles] = 0.0                  # its own corners: on it
+        above = (height > flat[:, None]).ravel()
+        row = t * len(points)
+        rising = above[row + triangles[f, 0]] | above[row + triangles[f, 1]] | above[row + triangles[f, 2]]
+        t, f = t[rising], f[rising]
+        exact = row_norms(centre[t] - centre[f]) <= reach + radius[t] + radius[f]
+        return t[exact], f[exact]
+    widest = float(radius.max(initial=0.0))
+    for block in np.array_split(np.arange(m), max(1, m * 64 // PAIRS_PER_BLOCK)):
+        t, f = close_pairs(centre[block], reach + 2.0 * widest, centre)
+        t = block[t]
+        keep = (t != f) & (row_norms(centre[t] - centre[f]) <= reach + radius[t] + radius[f])
+        t, f = t[keep], f[keep]
+        rising = np.zeros(len(t), dtype=bool)
+        for k in range(3):
+            corner = triangles[f, k]
+            above = np.einsum("ij,ij->i", np.take(points, corner, axis=0), normal[t]) - level[t] > flat[t]
+            rising |= above & (corner != triangles[t, 0]) & (corner != triangles[t, 1]) & (corner != triangles[t, 2])
+        parts.append((t[rising], f[rising]))
+    if not parts:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+
+def crossing_hairs(faces: RisingFaces, xyz: np.ndarray, tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Which hairs cross the skin, and which dip to their root's plane (not decided here).
+
+    Parameters
+    ----------
+    xyz : (3, n, k) float32 coordinates of polylines, the root first (a shorter hair repeats its
+        tip): one (point, hair) grid per axis, as the hairs are drawn.
+    tri : (k,) their roots' triangles.
+
+    Returns
+    -------
+    crosses, dips : (k,) bool. A hair that ``dips`` has a point besides its root on or below its
+    root's plane (the lists do not hold every face it may meet); it is not in ``crosses``.
+    """
+    k = xyz.shape[2]
+    crosses = np.zeros(k, dtype=bool)
+    if not k:
+        return crosses, crosses.copy()
+    # Every point but the root must lie above the root's plane: heights from the root's, which
+    # lies on it (to its rounding: that is added, in float64).
+    normal = np.take(faces.normal, tri, axis=0)
+    own = np.einsum("ij,ij->i", xyz[:, 0].T - np.take(faces.origin, tri, axis=0), normal)
+    n32 = normal.T.astype(np.float32)
+    lowest = np.full(k, np.inf, dtype=np.float32)
+    low, high = xyz[:, 0].copy(), xyz[:, 0].copy()
+    for j in range(1, xyz.shape[1]):
+        point = xyz[:, j]
+        np.minimum(low, point, out=low)
+        np.maximum(high, point, out=high)
+        np.minimum(lowest, ((point - xyz[:, 0]) * n32).sum(axis=0), out=lowest)
+    # Within FLAT of the plane counts as on it, and so does a float32 rounding of the coordinates.
+    slack = FLAT * np.take(faces.size, tri) + 1e-6 * np.abs(xyz[:, 0]).max(axis=0)
+    dips = lowest <= (slack - own).astype(np.float32)
+    candidates = np.flatnonzero(~dips & (faces.listed(tri) > 0))
+    if not len(candidates):
+        return crosses, dips
+    low, high = low[:, candidates].astype(np.float64), high[:, candidates].astype(np.float64)
+    # Boxes of every triangle's hairs, then of runs of RUN of them, then of each: a face is tested
+    # against a box only where it met the box of the group the box belongs to.
+    sort = np.argsort(tri[candidates], kind="stable")
+    order, low, high = candidates[sort], low[:, sort], high[:, sort]
+    sorted_tri = tri[order]
+    tri_start = np.flatnonzero(np.r_[True, sorted_tri[1:] != sorted_tri[:-1]])
+    rank = np.arange(len(order)) - np.repeat(tri_start, np.diff(np.append(tri_start, len(order))))
+    run_start = np.flatnonzero(rank % RUN == 0)
+    group, entry = _listed_pairs(faces, sorted_tri[tri_start])
+    levels = ((tri_start, np.searchsorted(run_start, np.append(tri_start, len(order)))),
+              (run_start, np.append(run_start, len(order))))
+    for start, members in levels:
+        group, entry = _reaching(faces, group, entry, np.minimum.reduceat(low, start, axis=1),
+                                 np.maximum.reduceat(high, start, axis=1))
+        child, j = ragged_arange(members[group + 1] - members[group])
+        group, entry = members[group][child] + j, entry[child]
+    group, entry = _reaching(faces, group, entry, low, high)
+    hair, face = order[group], np.take(faces.face, entry)
+    for block in bounded_runs(np.ones(len(hair)), PAIRS_PER_BLOCK):
+        crosses[hair[block][_segments_meet(faces, face[block], xyz, hair[block])]] = True
+    return crosses, dips
+
+
+def _listed_pairs(faces: RisingFaces, tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(q,), (q,): every (index into ``tri``, entry of its list)."""
+    row, j = ragged_arange(faces.listed(tri))
+    return row, np.take(faces.first, tri[row]) + j
+
+
+def _reaching(faces: RisingFaces, box: np.ndarray, entry: np.ndarray, low: np.ndarray,
+              high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The (box, list entry) pairs whose listed face meets the box (``low``–``high`` (3, b))."""
+    keep = _box_meets(faces, np.take(faces.face, entry), box, low, high)
+    return box[keep], entry[keep]
+
+
+def _box_meets(faces: RisingFaces, face: np.ndarray, box: np.ndarray, low: np.ndarray,
+               high: np.ndarray) -> np.ndarray:
+    """(q,) bool: boxes ``box`` (q,) of ``low``–``high`` (3, b) overlap faces ``face`` (q,)'s boxes
+    and straddle their planes."""
+    offset = -np.take(faces.level, face)
+    spread = MARGIN * np.take(faces.size, face)
+    meets = np.ones(len(face), dtype=bool)
+    for axis in range(3):
+        lo, hi = np.take(low[axis], box), np.take(high[axis], box)
+        meets &= (lo <= np.take(faces.high[axis], face)) & (hi >= np.take(faces.low[axis], face))
+        n = np.take(faces.normal[:, axis], face)
+        offset += 0.5 * (lo + hi) * n
+        spread += 0.5 * (hi - lo) * np.abs(n)
+    return meets & (np.abs(offset) <= spread)
+
+
+def _segments_meet(faces: RisingFaces, face: np.ndarray, xyz: np.ndarray, hair: np.ndarray) -> np.ndarray:
+    """(q,) bool: some segment of the polylines ``xyz[:, :, hair]`` ((3, n, k) float32) meets face
+    ``face`` (q,)."""
+    normal = np.take(faces.normal, face, axis=0)
+    height = -np.take(faces.level, face)
+    height = np.broadcast_to(height, (xyz.shape[1], len(face))).copy()
+    for axis in range(3):
+        height += np.take(xyz[axis], hair, axis=1) * normal[:, axis]
+    touch = MARGIN * np.take(faces.size, face)
+    a, b = height[:-1], height[1:]
+    s, q = np.nonzero((np.minimum(a, b) <= touch) & (np.maximum(a, b) >= -touch))
+    ha, hb = a[s, q], b[s, q]
+    # The segment's point of height 0 (its start where it lies along the plane), in the face?
+    span = ha - hb
+    share = np.clip(np.divide(ha, span, out=np.zeros_like(ha), where=np.abs(span) > 0.0), 0.0, 1.0)
+    start = xyz[:, s, hair[q]].T.astype(np.float64)
+    point = start + share[:, None] * (xyz[:, s + 1, hair[q]].T - start) - np.take(faces.origin, face[q], axis=0)
+    f = face[q]
+    b1 = np.einsum("ij,ij->i", point, np.take(faces.dual1, f, axis=0))
+    b2 = np.einsum("ij,ij->i", point, np.take(faces.dual2, f, axis=0))
+    inside = (b1 >= -MARGIN) & (b2 >= -MARGIN) & (b1 + b2 <= 1.0 + MARGIN)
+    meets = np.zeros(len(face), dtype=bool)
+    meets[q[inside]] = True
+    return meets
+
+
+def turn_until_clear(faces: RisingFaces, tri: np.ndarray, draw) -> np.ndarray:
+    """(k,) radians that hairs on triangles ``tri`` (k,), which cross the skin as drawn, turn up in
+    their own plane to clear it: the least of :data:`TURNS` that clears every face, refined towards
+    the one below it :data:`REFINE` times; NaN for a hair that none clears (or that dips then).
+
+    ``draw(rows, turn)`` gives the (3, n, len(rows)) grid of hairs ``rows`` (indices into ``tri``)
+    turned up by ``turn`` (len(rows),) radians more than drawn (:func:`crossing_hairs`' ``xyz``).
+    """
+    k = len(tri)
+    clear_at = np.full(k, np.nan)
+    below = np.zeros(k)
+    rows = np.arange(k)
+    for turn in TURNS:
+        if not len(rows):
+            break
+        crosses, dips = crossing_hairs(faces, draw(rows, np.full(len(rows), turn)), tri[rows])
+        done = ~crosses & ~dips
+        clear_at[rows[done]] = turn
+        below[rows[~done]] = turn
+        rows = rows[~done]
+    rows = np.flatnonzero(np.isfinite(clear_at))
+    for _ in range(REFINE):
+        if not len(rows):
+            break
+        middle = 0.5 * (below[rows] + clear_at[rows])
+        crosses, dips = crossing_hairs(faces, draw(rows, middle), tri[rows])
+        done = ~crosses & ~dips
+        clear_at[rows[done]] = middle[done]
+        below[rows[~done]] = middle[~done]
+    return clear_at
+
+
+_TABLES = PerObject()
+
+
+def rising_faces(mesh: TriMesh, reach: float) -> RisingFaces:
+    """The mesh's :class:`RisingFaces` for ``reach``, built once per mesh and reach."""
+    return _TABLES.get(mesh, lambda: RisingFaces.of(mesh, reach), float(reach))
