@@ -123,7 +123,7 @@ def _winding(points, mesh):
     return np.concatenate(out)
 
 
-def _mouse_hair(tmp_path, length_scale):
+def _mouse_hair(tmp_path, length_scale, count=20000):
     from pxr import Usd
 
     import usd_hairfield
@@ -135,7 +135,7 @@ def _mouse_hair(tmp_path, length_scale):
     shutil.copy(EXAMPLES / source.name.replace("mouse", "kappa3_mouse"), source)
     stage = Usd.Stage.Open(str(source))
     body = stage.GetPrimAtPath("/Mouse/Body")
-    authoring.apply_hair_field(body, length_scale=length_scale, count=20000)
+    authoring.apply_hair_field(body, length_scale=length_scale, count=count)
     stage.Save()
     result = usd_hairfield.process(source)
     hair = Usd.Stage.Open(str(result.hair_layer))
@@ -170,16 +170,43 @@ def test_long_haired_mouse_lies_outside_its_body(tmp_path, monkeypatch):
     np.testing.assert_allclose(_lengths(points, roots), _lengths(drawn, roots), rtol=0.03)
 
 
-def test_short_coated_mouse_has_few_points_inside_its_body(tmp_path):
+def test_mouse_of_middling_fur_has_no_streamline_point_inside_its_body(tmp_path):
+    # At lengthScale 2.5 a third of the hairs are streamlines shorter than the last pass's checked
+    # length (their straight line would meet a fold): their walk keeps them over the skin below
+    # them, and 0.06 % of their points lay inside the body at a fold beside it before every
+    # streamline went through the pass.
+    from usd_hairfield.groom.streamlines import checked_length
+
+    mesh, points, counts, _ = _mouse_hair(tmp_path, 2.5, count=8000)
+    roots = np.cumsum(counts) - counts
+    laid = counts >= 11                                   # streamlines have at least 10 segments
+    short = np.flatnonzero(laid & (_lengths(points, roots) <= checked_length(mesh)))
+    assert len(short) > 1000
+    at = np.concatenate([np.arange(roots[h] + 1, roots[h] + counts[h]) for h in short])
+    assert (_winding(points[at], mesh) > 0.5).sum() == 0
+
+
+def test_short_coated_mouse_has_no_point_inside_its_body(tmp_path, monkeypatch):
     # Drawn straight in their roots' frames, 48 of these 6,000 points (0.8 %) lay inside the
     # faceted body, most of them the first point, under the root's own face. Turned up to clear it
-    # and the valley ahead, 9 do (0.15 %): the rest lie at folds farther off (ears, legs beside
-    # the belly), which only the long coat's last pass catches.
+    # and the valley ahead, 9 did (0.15 %), at folds farther off (ears, legs beside the belly);
+    # the hairs that still cross a face are now turned up until they clear it: none.
+    from usd_hairfield.groom import streamlines
+
     mesh, points, counts, _ = _mouse_hair(tmp_path, 1.0)
     roots = np.cumsum(counts) - counts
     free = np.setdiff1d(np.arange(len(points)), roots)
     sample = np.random.default_rng(0).choice(free, 6000, replace=False)
-    assert (_winding(points[sample], mesh) > 0.5).sum() <= 18
+    assert (_winding(points[sample], mesh) > 0.5).sum() == 0
+    # against the same coat drawn without the crossing test: some were inside, every hair keeps
+    # its length, and few hairs move
+    monkeypatch.setattr(streamlines.Skin, "keep_drawn_outside", lambda self, *args: None)
+    _, drawn, drawn_counts, _ = _mouse_hair(tmp_path, 1.0)
+    np.testing.assert_array_equal(drawn_counts, counts)
+    assert (_winding(drawn[sample], mesh) > 0.5).sum() > 0
+    np.testing.assert_allclose(_lengths(points, roots), _lengths(drawn, roots), rtol=1e-5)
+    moved = np.unique(np.searchsorted(roots, np.flatnonzero((points != drawn).any(axis=1)), side="right"))
+    assert 0 < len(moved) < 0.02 * len(counts)
 
 
 def _lengths(points, roots):

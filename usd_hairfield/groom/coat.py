@@ -260,10 +260,11 @@ def grows_over_skin(plan: CoatPlan, reach: float, checked: float) -> bool:
     farther than the clearance pass checks (``checked``: five typical edges of the mesh,
     :func:`.streamlines.checked_length`). Shorter coats
     keep the straight shapes drawn in their root's frame, only turned up where the root's face, or
-    the face across a valley edge ahead, rises across them (:meth:`.streamlines.Skin.tilt`): on
-    the mouse at ``lengthScale`` 1 the walk moved 8 % of the hairs (median displacement 0) for a
-    fifth more of the whole process's time, and the clearance pass on every hair makes the process
-    7× as long (``benchmarks/RESULTS.md``).
+    the face across a valley edge ahead, rises across them (:meth:`.streamlines.Skin.tilt`), and
+    where they would still cross a face (:mod:`.crossing`): on the mouse at ``lengthScale`` 1 the
+    walk moved 8 % of the hairs (median displacement 0) for a fifth more of the whole process's
+    time, and the clearance pass on every hair makes the process 7× as long
+    (``benchmarks/RESULTS.md``).
     """
     return plan.request.gravity > 0 or reach > checked
 
@@ -277,7 +278,7 @@ def skin_of(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, tri: np.ndarray,
     skin = coat_skin(mesh, field, plan, table, lift)
     return Skin(mesh, field, tri, bary, root, direction, normal, skin.reach, skin.down,
                 float(plan.request.gravity), skin.moves, skin.lean, skin.face_reach, skin.checked_length,
-                skin.convex)
+                skin.straight_reach, skin.pass_cell, skin.convex)
 
 
 @dataclass(frozen=True, eq=False)
@@ -291,6 +292,8 @@ class CoatSkin:
     lean: tuple[np.ndarray, np.ndarray]
     face_reach: float | None
     checked_length: float
+    straight_reach: float
+    pass_cell: float
     convex: np.ndarray | None = None
 
 
@@ -312,18 +315,20 @@ def _build_coat_skin(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, table: 
     present = np.bincount(plan.type_id, minlength=len(plan.types)) > 0
     reach, rise = coat_reach(table, present, lift)
     checked = checked_length(mesh)
-    if not grows_over_skin(plan, reach, checked):
-        return CoatSkin(None, down, 0, lean, None, np.inf)
     # The last pass's cells hold a streamline's longest segment (its pieces' jitter at the extremes)
     # and the thickest hair's radius; a coat with no hair as long as the pass checks needs none.
+    # The straight hairs it does not check are decided on their points against the faces that rise
+    # in their way (:mod:`.crossing`), of a short coat every hair.
     radius = 0.5 * float(np.max((table.diameter_mean + SIZE_CUT * table.diameter_std_dev)[present], initial=0.0))
     longest = reach * (1.0 + PIECE_JITTER) / (1.0 - PIECE_JITTER) / LAID_SEGMENTS
-    # The grid itself is built only when a hair needs the pass (streamlines.Skin.faces).
-    face_reach = longest + radius if reach > checked else None
-    convex = convex_triangles(mesh, reach + radius) if reach > checked else None
-    # Under gravity every hair is a streamline settled all the way: no table asked (Skin.too_long).
+    if not grows_over_skin(plan, reach, checked):
+        return CoatSkin(None, down, 0, lean, None, np.inf, reach, reach + radius)
+    # Every streamline goes through the last pass; its grid is built only when a hair needs it
+    # (streamlines.Skin.faces). Under gravity every hair is a streamline settled all the way: no
+    # table asked (Skin.too_long).
     table = reach_table(mesh, reach, rise) if plan.request.gravity <= 0 else None
-    return CoatSkin(table, down, walk_moves(mesh, reach / LAID_SEGMENTS), lean, face_reach, checked, convex)
+    return CoatSkin(table, down, walk_moves(mesh, reach / LAID_SEGMENTS), lean, longest + radius, checked,
+                    min(reach, checked), checked + radius, convex_triangles(mesh, reach + radius))
 
 
 def grow_coat(mesh: TriMesh, field: FieldSampler | None, request: CoatRequest) -> Coat:

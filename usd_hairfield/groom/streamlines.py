@@ -28,8 +28,10 @@ import numpy as np
 
 from ..mesh.geometry import median_edge_length, normalize_rows, project_to_tangent, row_norms
 from ..mesh.topology import TriMesh
+from ..ragged import padded_runs, ragged_arange
 from .clearance import FaceGrid, face_grid, keep_outside, keep_runs_outside
 from .convex import outside
+from .crossing import crossing_hairs, rising_faces, turn_until_clear
 from .reach import ReachTable, face_slope, may_tilt, root_tilt
 from .skin import clamp_weights, skin_walk
 
@@ -62,8 +64,11 @@ class Skin:
         longer than ``checked_length``.
     convex : (m,) bool, the triangles whose hairs kept over their faces' planes need no pass
         (:func:`.convex.convex_triangles`); None with no pass.
-    checked_length : scene units: hairs longer than this go through that pass (streamlines, and
-        straight hairs reaching skin beside their root's); :func:`checked_length`.
+    checked_length : scene units: straight hairs longer than this go through that pass (and every
+        streamline); :func:`checked_length`.
+    straight_reach : scene units, the longest straight hair not checked so: those are decided on
+        their points against the faces rising within that reach (:meth:`keep_drawn_outside`).
+    pass_cell : scene units, the cells of the last pass's grid for straight hairs no turn clears.
     """
 
     mesh: TriMesh
@@ -80,6 +85,8 @@ class Skin:
     lean: tuple[np.ndarray, np.ndarray]
     face_reach: float | None
     checked_length: float
+    straight_reach: float
+    pass_cell: float
     convex: np.ndarray | None = None
 
     @property
@@ -105,10 +112,36 @@ class Skin:
         need = np.ones(len(rows), dtype=bool)
         on = np.flatnonzero(self.convex[self.triangle[rows]])
         if len(on):
-            at = start[on, None] + np.minimum(np.arange(counts[on].max()), counts[on, None] - 1)  # ends repeat
-            need[on] = ~outside(self.mesh, self.triangle[rows[on]], points[at].astype(np.float64), clearance[on])
+            lines = padded_runs(points, start[on], counts[on])[0].astype(np.float64)
+            need[on] = ~outside(self.mesh, self.triangle[rows[on]], lines, clearance[on])
         if need.any():
             keep_runs_outside(self.faces, points, start[need], counts[need], clearance[need])
+
+    def keep_drawn_outside(self, points: np.ndarray, start: np.ndarray, counts: np.ndarray,
+                           xyz: np.ndarray, rows: np.ndarray, clearance: np.ndarray, draw) -> None:
+        """Straight hairs ``rows`` (k,), stored as runs ``points[start:start + counts]`` (P, 3) float32
+        and drawn on the (3, points, k) grid ``xyz``, that cross the skin are turned up in their own
+        plane just enough to clear it (:func:`.crossing.turn_until_clear`; ``draw(at, turn)`` gives
+        the runs and the grid of hairs ``at`` (indices into ``rows``) turned up by ``turn`` radians
+        more); the few that no turn clears, or whose points dip to their root's plane, go through
+        the last pass (:func:`.clearance.keep_runs_outside`, ``clearance`` (k,) their radii). In
+        place; every other hair keeps its bytes."""
+        if not len(rows):
+            return
+        faces = rising_faces(self.mesh, self.straight_reach)
+        tri = np.take(self.triangle, rows)
+        crosses, dips = crossing_hairs(faces, xyz, tri)
+        bad = np.flatnonzero(crosses)
+        turn = turn_until_clear(faces, tri[bad], lambda at, t: draw(bad[at], t)[1])
+        cleared = np.flatnonzero(np.isfinite(turn))
+        if len(cleared):
+            moved = bad[cleared]
+            run, offset = ragged_arange(counts[moved])
+            points[start[moved][run] + offset] = draw(moved, turn[cleared])[0]
+        rest = np.sort(np.concatenate([np.delete(bad, cleared), np.flatnonzero(dips)]))
+        if len(rest):
+            keep_runs_outside(face_grid(self.mesh, self.pass_cell), points, start[rest], counts[rest],
+                              clearance[rest])
 
     def free(self, rows: np.ndarray) -> np.ndarray:
         """(k,) scene units: how long a straight hair may be from roots ``rows`` along their
@@ -161,17 +194,19 @@ class Skin:
         tilt[at] = np.maximum(tilt[at], turn)
 
     def lay(self, rows: np.ndarray, seg_length: np.ndarray, elevation: np.ndarray,
-            along: np.ndarray, clearance: np.ndarray, checked: np.ndarray) -> np.ndarray:
+            along: np.ndarray, clearance: np.ndarray) -> np.ndarray:
         """(k, S + 1, 3) float64 points of hairs ``rows`` grown over the skin (see
-        :func:`lay_streamlines`); those ``checked`` ((k,) bool) are then kept outside all of it
-        (:func:`.clearance.keep_outside`)."""
+        :func:`lay_streamlines`), then kept outside all of it (:func:`.clearance.keep_outside`), but
+        those :func:`.convex.outside` over their feet on a convex piece. Short streamlines too: their
+        walk keeps them over the skin below them, not off a fold beside it (on the mouse at
+        lengthScale 2.5, 24 of the 39,254 points of its 3,578 streamlines shorter than
+        :attr:`checked_length` lay inside the body before they went through the pass)."""
         lines, feet = lay_streamlines(self.mesh, self.field, self.triangle[rows], self.barycentric[rows],
                                       self.root[rows], seg_length, elevation, along, clearance, self.down,
                                       self.gravity, self.moves)
-        checked = np.flatnonzero(checked)
-        if len(checked):
-            on = checked[self.convex[feet[checked, 0]]]
-            checked = np.setdiff1d(checked, on[outside(self.mesh, feet[on], lines[on], clearance[on])])
+        checked = np.arange(len(rows))
+        on = checked[self.convex[feet[:, 0]]]
+        checked = np.setdiff1d(checked, on[outside(self.mesh, feet[on], lines[on], clearance[on])])
         if len(checked):
             lines[checked] = keep_outside(self.faces, lines[checked], clearance[checked])
         return lines
@@ -256,13 +291,14 @@ def walk_moves(mesh: TriMesh, segment: float) -> int:
     return int(np.clip(np.ceil(MOVES_PER_EDGE * spans), MIN_MOVES, MAX_MOVES))
 
 
-#: Hairs longer than this many median edges go through the last pass (:func:`checked_length`).
+#: Straight hairs longer than this many median edges go through the last pass (:func:`checked_length`).
 CHECKED_EDGES = 5.0
 
 
 def checked_length(mesh: TriMesh) -> float:
-    """Scene units: hairs longer than :data:`CHECKED_EDGES` median edges are kept off all skin by
-    the last pass; shorter ones keep to the skin their walk or root frame sees. A cost bound: on the
-    mouse at lengthScale 1 checking every streamline moved 1 in 20,000 sampled points and cost a
-    third of the coat's time (its coat stays as drawn); at lengthScale 5 nearly every hair is checked."""
+    """Scene units: straight hairs longer than :data:`CHECKED_EDGES` median edges are kept off all
+    skin by the last pass, like every streamline; shorter ones are tested exactly against the faces
+    that rise in their way (:mod:`.crossing`) and turned up where they cross one. Coats with no hair
+    longer grow straight (:func:`.coat.grows_over_skin`): the pass costs its nearest-face queries on
+    every point, the test a few (hair, face) pairs a hair."""
     return CHECKED_EDGES * median_edge_length(mesh)
