@@ -6,13 +6,17 @@ against every face would settle it, and three facts leave few (hair, face) pairs
 
 * **Its root's plane.** A hair whose points (but the root) all lie above the plane of ``t`` lies in
   that open half-space: it meets no face whose corners, those it shares with ``t`` aside, lie on or
-  below the plane (within :data:`FLAT`, on both counts). Per triangle, the faces within the coat's reach (bounding spheres) with a corner
-  above its plane are listed once per coat (:class:`RisingFaces`: 52 of the mouse's 1,688 a
-  triangle, none on a convex skin). A hair with a point on or below its root's plane is reported as
-  it is (:func:`crossing_hairs`' ``dips``); on the mouse none is.
+  below the plane (within :data:`FLAT`, on both counts). Per triangle, the faces within the coat's
+  reach (bounding spheres) with a corner above its plane are listed once per coat
+  (:class:`RisingFaces`: 52 of the mouse's 1,688 a triangle, none on a convex skin). A hair with
+  a point on or below its root's plane is reported as it is (:func:`crossing_hairs`' ``dips``); on
+  the mouse none is.
 * **Boxes.** A segment that meets a face lies in the box of its hair's points, which then overlaps
-  the face's box and straddles the face's plane. Runs of :data:`RUN` hairs of a triangle are tested
-  by their joint box first, then hair by hair.
+  the face's box and straddles the face's plane. A triangle's hairs are tested by their joint box
+  first, then in runs of :data:`RUN`, then hair by hair. These tests run in float32 (the points'
+  precision) and only ever pass more than exact ones would: the faces' boxes are rounded outwards,
+  and the plane's test is widened by 2^-17 of the largest coordinate (its float32 rounding, a few
+  units in 2^24 of it, with room to spare).
 * **The segments.** What is left is decided on the hair's own points: a segment meets the face where
   its ends' heights over the face's plane differ in sign (or touch it) and the point between them
   where the height is 0 lies in the face, both within :data:`MARGIN` (the points are float32).
@@ -30,7 +34,7 @@ import numpy as np
 from ..memo import PerObject
 from ..mesh.geometry import row_norms, triangle_normals
 from ..mesh.topology import TriMesh
-from ..ragged import bounded_runs, ragged_arange
+from ..ragged import ragged_arange
 from .pairs import close_pairs
 
 #: Hairs of one triangle whose joint box is tested against a listed face before each hair's own.
@@ -40,10 +44,15 @@ MARGIN = 1e-5
 #: Fraction of a triangle's size within which a corner counts as on its plane (not above it), and a
 #: hair's point as dipping to it: the rounding of coplanar faces decides nothing.
 FLAT = 1e-7
-#: Up to this many (triangle, triangle) pairs the table looks at every one; above, it searches them.
+#: Up to this many (triangle, triangle) or (triangle, corner) pairs the table looks at every one; above,
+#: it searches them.
 DENSE_PAIRS = 1 << 22
-#: Pairs looked at at once: (triangle, triangle) building the table, (hair, face) testing hairs.
+#: Pairs looked at at once building a large mesh's table (triangle, triangle), and a small one's
+#: (triangle, corner) or (triangle, triangle) heights and flags.
 PAIRS_PER_BLOCK = 1 << 20
+DENSE_BLOCK = 1 << 17
+#: (hair, face) pairs tested at once: the temporaries stay small (fresh memory costs page faults).
+SLOTS_PER_BLOCK = 1 << 16
 #: Turns tried (radians, ascending) for a hair that crosses; the first that clears is then refined
 #: by halving towards the last that did not, :data:`REFINE` times.
 TURNS = np.radians([4.0, 8.0, 16.0, 32.0, 64.0, 90.0])
@@ -59,21 +68,23 @@ class RisingFaces:
     origin : (m, 3) corner 0 of every face; normal : (m, 3) unit face normals.
     dual1, dual2 : (m, 3) the dual basis of each face's edges from corner 0 (barycentric weights of
         corners 1 and 2 of a point in its plane are ``(q − origin)·dual``).
-    low, high : (3, m) each face's box (a row per axis), widened by :data:`MARGIN` of its size;
-        size : (m,); level : (m,) the planes' offsets along their normals.
+    size : (m,); level : (m,) the planes' offsets along their normals.
     first : (m + 1,) where each triangle's faces start in ``face`` (q,) int32.
+    box32 : (14, m) float32 rows: each face's box (low, high: 3 each) widened by :data:`MARGIN` of
+        its size and rounded outwards, its normal (3), the normal's magnitudes (3), level, and
+        :data:`MARGIN` of its size. scale : the largest magnitude of a corner's coordinate.
     """
 
     origin: np.ndarray
     normal: np.ndarray
     dual1: np.ndarray
     dual2: np.ndarray
-    low: np.ndarray
-    high: np.ndarray
     size: np.ndarray
     level: np.ndarray
     first: np.ndarray
     face: np.ndarray
+    box32: np.ndarray
+    scale: float
 
     @classmethod
     def of(cls, mesh: TriMesh, reach: float) -> "RisingFaces":
@@ -92,15 +103,17 @@ class RisingFaces:
         inv = np.divide(1.0, det, out=np.zeros_like(det), where=det > 1e-300 * (g11 * g22 + 1e-300))
         dual1 = (g22[:, None] * e1 - g12[:, None] * e2) * inv[:, None]
         dual2 = (g11[:, None] * e2 - g12[:, None] * e1) * inv[:, None]
+        level = np.einsum("ij,ij->i", corners[:, 0], normal)
+        t, f = _rising_pairs(np.asarray(mesh.points, dtype=np.float64), triangles, normal, level, centre,
+                             radius, float(reach))
         pad = (MARGIN * size)[:, None]
-        t, f = _rising_pairs(np.asarray(mesh.points, dtype=np.float64), triangles, normal,
-                             np.einsum("ij,ij->i", corners[:, 0], normal), centre, radius, float(reach))
-        order = np.lexsort((f, t))
-        t, f = t[order], f[order]
-        first = np.searchsorted(t, np.arange(len(corners) + 1))
-        return cls(corners[:, 0].copy(), normal, dual1, dual2, np.ascontiguousarray((corners.min(axis=1) - pad).T),
-                   np.ascontiguousarray((corners.max(axis=1) + pad).T), size,
-                   np.einsum("ij,ij->i", corners[:, 0], normal), first, f.astype(np.int32))
+        low, high = (corners.min(axis=1) - pad).T, (corners.max(axis=1) + pad).T
+        box32 = np.concatenate([np.nextafter(low.astype(np.float32), np.float32(-np.inf)),
+                                np.nextafter(high.astype(np.float32), np.float32(np.inf)), normal.T,
+                                np.abs(normal.T), level[None], MARGIN * size[None]]).astype(np.float32)
+        return cls(corners[:, 0].copy(), normal, dual1, dual2, size, level,
+                   np.searchsorted(t, np.arange(len(corners) + 1)), f.astype(np.int32), box32,
+                   float(np.abs(corners).max(initial=0.0)))
 
     def listed(self, tri: np.ndarray) -> np.ndarray:
         """(k,) how many faces each triangle ``tri`` (k,) lists."""
@@ -108,38 +121,42 @@ class RisingFaces:
 
 
 def _rising_pairs(points, triangles, normal, level, centre, radius, reach) -> tuple[np.ndarray, np.ndarray]:
-    """(q,), (q,): every (t, f) of distinct triangles whose bounding spheres lie within ``reach``
-    and of which a corner of ``f`` not shared with ``t`` lies above the plane of ``t`` (``normal``,
-    ``level`` (m,): the planes' offsets along it) by more than :data:`FLAT` of ``t``'s size. A small mesh's pairs come from matrix products,
-    rows of triangles at a time; a large one's from :func:`.pairs.close_pairs`, in blocks."""
+    """(q,), (q,), sorted by t then f: every (t, f) of distinct triangles whose bounding spheres lie
+    within ``reach`` and of which a corner of ``f`` not shared with ``t`` lies above the plane of
+    ``t`` (``normal``, ``level`` (m,): the planes' offsets along it) by more than :data:`FLAT` of
+    ``t``'s size. A small
+    mesh's pairs come from every corner's height over every plane (rows of a face's corners ORed);
+    a large one's from :func:`.pairs.close_pairs`, in blocks."""
     m = len(triangles)
     flat = FLAT * 2.0 * radius
+    widest = float(radius.max(initial=0.0))
     parts = []
     if m * max(m, len(points)) <= DENSE_PAIRS:
-        # |c_t − c_f|² from a float32 product, its rounding covered by a slack of the squared extent.
-        c32 = centre.astype(np.float32)
-        squared = np.einsum("ij,ij->i", c32, c32)
-        slack = np.float32(1e-5 * float(np.abs(centre).max(initial=0.0)) ** 2)
-        apart = c32 @ c32.T
-        apart *= np.float32(-2.0)
-        apart += squared[:, None]
-        apart += squared[None]
-        bound = np.add.outer((radius + reach).astype(np.float32), radius.astype(np.float32))
-        np.square(bound, out=bound)
-        bound += slack
-        t, f = np.nonzero(apart <= bound)
-        del apart, bound
-        keep = t != f
-        t, f = t[keep], f[keep]
-        height = normal @ points.T - level[:, None]                     # (m, points)
-        height[np.arange(m)[:, None], triangles] = 0.0                  # its own corners: on it
-        above = (height > flat[:, None]).ravel()
-        row = t * len(points)
-        rising = above[row + triangles[f, 0]] | above[row + triangles[f, 1]] | above[row + triangles[f, 2]]
-        t, f = t[rising], f[rising]
-        exact = row_norms(centre[t] - centre[f]) <= reach + radius[t] + radius[f]
-        return t[exact], f[exact]
-    widest = float(radius.max(initial=0.0))
+        # Every corner's height over every plane (no BLAS product: its threads would spin beside
+        # the growing ones), a block of corners at a time; a triangle's own corners lie on it.
+        above = np.empty((len(points), m), dtype=bool)
+        for rows in _blocks(len(points), DENSE_BLOCK // max(m, 1)):
+            height = np.multiply.outer(points[rows, 0], normal[:, 0])
+            for axis in (1, 2):
+                height += np.multiply.outer(points[rows, axis], normal[:, axis])
+            height -= level
+            np.greater(height, flat, out=above[rows])
+        above[triangles, np.arange(m)[:, None]] = False
+        # Per face the planes one of its corners rises above (rows of its corners ORed), a block of
+        # faces at a time, then the bounding spheres.
+        for rows in _blocks(m, DENSE_BLOCK // max(m, 1)):
+            rising = above[triangles[rows, 0]]
+            rising |= above[triangles[rows, 1]]
+            rising |= above[triangles[rows, 2]]
+            f, t = np.nonzero(rising)
+            f += rows.start
+            gap = np.take(centre, t, axis=0)
+            gap -= np.take(centre, f, axis=0)
+            near = row_norms(gap) <= reach + np.take(radius, t) + np.take(radius, f)
+            parts.append((t[near], f[near]))
+        t, f = np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+        order = np.argsort(t.astype(np.int16) if m <= 1 << 15 else t, kind="stable")   # radix
+        return t[order], f[order]
     for block in np.array_split(np.arange(m), max(1, m * 64 // PAIRS_PER_BLOCK)):
         t, f = close_pairs(centre[block], reach + 2.0 * widest, centre)
         t = block[t]
@@ -153,7 +170,15 @@ def _rising_pairs(points, triangles, normal, level, centre, radius, reach) -> tu
         parts.append((t[rising], f[rising]))
     if not parts:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+    t, f = np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+    order = np.lexsort((f, t))
+    return t[order], f[order]
+
+
+def _blocks(n: int, size: int) -> list[slice]:
+    """``0 … n − 1`` in slices of ``size`` (at least 1)."""
+    size = max(1, size)
+    return [slice(at, min(at + size, n)) for at in range(0, n, size)]
 
 
 def crossing_hairs(faces: RisingFaces, xyz: np.ndarray, tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -180,40 +205,60 @@ def crossing_hairs(faces: RisingFaces, xyz: np.ndarray, tri: np.ndarray) -> tupl
     own = np.einsum("ij,ij->i", xyz[:, 0].T - np.take(faces.origin, tri, axis=0), normal)
     n32 = normal.T.astype(np.float32)
     lowest = np.full(k, np.inf, dtype=np.float32)
-    low, high = xyz[:, 0].copy(), xyz[:, 0].copy()
     for j in range(1, xyz.shape[1]):
-        point = xyz[:, j]
-        np.minimum(low, point, out=low)
-        np.maximum(high, point, out=high)
-        np.minimum(lowest, ((point - xyz[:, 0]) * n32).sum(axis=0), out=lowest)
+        np.minimum(lowest, ((xyz[:, j] - xyz[:, 0]) * n32).sum(axis=0), out=lowest)
     # Within FLAT of the plane counts as on it, and so does a float32 rounding of the coordinates.
     slack = FLAT * np.take(faces.size, tri) + 1e-6 * np.abs(xyz[:, 0]).max(axis=0)
     dips = lowest <= (slack - own).astype(np.float32)
     candidates = np.flatnonzero(~dips & (faces.listed(tri) > 0))
     if not len(candidates):
         return crosses, dips
-    low, high = low[:, candidates].astype(np.float64), high[:, candidates].astype(np.float64)
-    # Boxes of every triangle's hairs, then of runs of RUN of them, then of each: a face is tested
-    # against a box only where it met the box of the group the box belongs to.
-    sort = np.argsort(tri[candidates], kind="stable")
-    order, low, high = candidates[sort], low[:, sort], high[:, sort]
+    # The candidates by triangle, in runs of RUN slots (a triangle's last run repeats its last hair
+    # in the slots it does not fill): every hair's box, each run's, each triangle's.
+    order = candidates[np.argsort(tri[candidates], kind="stable")]
     sorted_tri = tri[order]
     tri_start = np.flatnonzero(np.r_[True, sorted_tri[1:] != sorted_tri[:-1]])
-    rank = np.arange(len(order)) - np.repeat(tri_start, np.diff(np.append(tri_start, len(order))))
-    run_start = np.flatnonzero(rank % RUN == 0)
+    tri_end = np.append(tri_start[1:], len(order))
+    run_tri, j = ragged_arange(-(-(tri_end - tri_start) // RUN))
+    run_start = tri_start[run_tri] + RUN * j
+    slot = run_start[:, None] + np.arange(RUN)
+    valid = slot < tri_end[run_tri][:, None]
+    np.minimum(slot, tri_end[run_tri][:, None] - 1, out=slot)
+    points = np.take(xyz, order[slot], axis=2)                       # (3, n, runs, RUN)
+    hairs = _boxes(points.min(axis=1), points.max(axis=1))            # (12, runs, RUN)
+    runs = _boxes(hairs[0:3].min(axis=2), hairs[3:6].max(axis=2))     # (12, runs)
+    first_run = np.flatnonzero(np.r_[True, run_tri[1:] != run_tri[:-1]])
+    groups = _boxes(np.minimum.reduceat(runs[0:3], first_run, axis=1),
+                    np.maximum.reduceat(runs[3:6], first_run, axis=1))
+    # The float32 tests' rounding, well within a unit in the 2^17th of the largest coordinate.
+    scale = max(faces.scale, float(np.abs(runs[0:6]).max()))
+    delta = np.float32(scale * 2.0 ** -17)
+    # A face is tested against a box only where it met the box of the group the box belongs to.
     group, entry = _listed_pairs(faces, sorted_tri[tri_start])
-    levels = ((tri_start, np.searchsorted(run_start, np.append(tri_start, len(order)))),
-              (run_start, np.append(run_start, len(order))))
-    for start, members in levels:
-        group, entry = _reaching(faces, group, entry, np.minimum.reduceat(low, start, axis=1),
-                                 np.maximum.reduceat(high, start, axis=1))
-        child, j = ragged_arange(members[group + 1] - members[group])
-        group, entry = members[group][child] + j, entry[child]
-    group, entry = _reaching(faces, group, entry, low, high)
-    hair, face = order[group], np.take(faces.face, entry)
-    for block in bounded_runs(np.ones(len(hair)), PAIRS_PER_BLOCK):
-        crosses[hair[block][_segments_meet(faces, face[block], xyz, hair[block])]] = True
+    keep = _meets(np.take(groups, group, axis=1), np.take(faces.box32, np.take(faces.face, entry), axis=1),
+                  delta)
+    group, entry = group[keep], entry[keep]
+    child, j = ragged_arange(np.append(first_run[1:], len(run_tri))[group] - first_run[group])
+    run, entry = first_run[group][child] + j, entry[child]
+    keep = _meets(np.take(runs, run, axis=1), np.take(faces.box32, np.take(faces.face, entry), axis=1), delta)
+    run, entry = run[keep], entry[keep]
+    # Then hair by hair, a few thousand (run, face) pairs at a time: small temporaries, reused.
+    for at in _blocks(len(run), SLOTS_PER_BLOCK // RUN):
+        r, face = run[at], np.take(faces.face, entry[at])
+        meets = _meets(np.take(hairs, r, axis=1), np.take(faces.box32, face, axis=1)[:, :, None], delta)
+        meets &= valid[r]
+        pair, s = np.nonzero(meets)
+        hair, face = order[slot[r[pair], s]], face[pair]
+        crosses[hair[_segments_meet(faces, face, xyz, hair)]] = True
     return crosses, dips
+
+
+def _boxes(low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """(12, …) float32 rows of boxes: low, high, middle and half size (3 each)."""
+    middle, half = high + low, high - low
+    middle *= np.float32(0.5)
+    half *= np.float32(0.5)
+    return np.concatenate([low, high, middle, half])
 
 
 def _listed_pairs(faces: RisingFaces, tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -222,27 +267,25 @@ def _listed_pairs(faces: RisingFaces, tri: np.ndarray) -> tuple[np.ndarray, np.n
     return row, np.take(faces.first, tri[row]) + j
 
 
-def _reaching(faces: RisingFaces, box: np.ndarray, entry: np.ndarray, low: np.ndarray,
-              high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The (box, list entry) pairs whose listed face meets the box (``low``–``high`` (3, b))."""
-    keep = _box_meets(faces, np.take(faces.face, entry), box, low, high)
-    return box[keep], entry[keep]
-
-
-def _box_meets(faces: RisingFaces, face: np.ndarray, box: np.ndarray, low: np.ndarray,
-               high: np.ndarray) -> np.ndarray:
-    """(q,) bool: boxes ``box`` (q,) of ``low``–``high`` (3, b) overlap faces ``face`` (q,)'s boxes
-    and straddle their planes."""
-    offset = -np.take(faces.level, face)
-    spread = MARGIN * np.take(faces.size, face)
-    meets = np.ones(len(face), dtype=bool)
+def _meets(box: np.ndarray, face: np.ndarray, delta: np.float32) -> np.ndarray:
+    """(…) bool: boxes (:func:`_boxes` rows) overlap the boxes of faces (:attr:`RisingFaces.box32`
+    rows, broadcasting against them) and straddle their planes, in float32: the faces' boxes are
+    rounded outwards, the planes' test widened by ``delta``."""
+    meets = box[0] <= face[3]
     for axis in range(3):
-        lo, hi = np.take(low[axis], box), np.take(high[axis], box)
-        meets &= (lo <= np.take(faces.high[axis], face)) & (hi >= np.take(faces.low[axis], face))
-        n = np.take(faces.normal[:, axis], face)
-        offset += 0.5 * (lo + hi) * n
-        spread += 0.5 * (hi - lo) * np.abs(n)
-    return meets & (np.abs(offset) <= spread)
+        if axis:
+            meets &= box[axis] <= face[3 + axis]
+        meets &= box[3 + axis] >= face[axis]
+    offset = box[6] * face[6]
+    spread = box[9] * face[9]
+    for axis in (1, 2):
+        offset += box[6 + axis] * face[6 + axis]
+        spread += box[9 + axis] * face[9 + axis]
+    offset -= face[12]
+    np.abs(offset, out=offset)
+    spread += face[13]
+    spread += delta
+    return meets & (offset <= spread)
 
 
 def _segments_meet(faces: RisingFaces, face: np.ndarray, xyz: np.ndarray, hair: np.ndarray) -> np.ndarray:

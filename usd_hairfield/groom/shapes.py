@@ -203,7 +203,8 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
             return curves.points, grid
 
         r = rows[short]
-        skin.keep_drawn_outside(out.points, out.start[r], counts[r], xyz[:, :, short], r,
+        skin.keep_drawn_outside(out.points, out.start[r], counts[r],
+                                xyz if len(short) == xyz.shape[2] else xyz[:, :, short], r,
                                 0.5 * diameter[r], turned)
     rows = np.flatnonzero(laid)
     if len(rows):

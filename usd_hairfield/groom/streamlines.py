@@ -29,7 +29,8 @@ import numpy as np
 from ..mesh.geometry import median_edge_length, normalize_rows, project_to_tangent, row_norms
 from ..mesh.topology import TriMesh
 from ..ragged import ragged_arange
-from .clearance import FaceGrid, face_grid, keep_outside, keep_runs_outside
+from ..memo import PerObject
+from .clearance import FaceGrid, keep_outside, keep_runs_outside
 from .crossing import crossing_hairs, rising_faces, turn_until_clear
 from .reach import ReachTable, face_slope, may_tilt, root_tilt
 from .skin import clamp_weights, skin_walk
@@ -37,6 +38,10 @@ from .skin import clamp_weights, skin_walk
 #: A field that turns by more than this within the tangent plane over one step (cosine below) has
 #: met a sink or a singular point: the hair goes on straight instead (SPEC §9).
 SINGULAR_TURN = np.cos(np.radians(30.0))
+
+#: The last pass's grids for straight hairs no turn clears, one per mesh and cell.
+_PASS_GRIDS = PerObject()
+
 #: Edges a foot may cross in one step, per typical edge length the step spans (and at least, at most):
 #: a walk that runs out catches up on the next step.
 MOVES_PER_EDGE, MIN_MOVES, MAX_MOVES = 3, 4, 16
@@ -121,8 +126,9 @@ class Skin:
             points[start[moved][run] + offset] = draw(moved, turn[cleared])[0]
         rest = np.sort(np.concatenate([np.delete(bad, cleared), np.flatnonzero(dips)]))
         if len(rest):
+            # One level of cells: a finer one answers the same, and costs more than these few hairs.
             grid = self.faces if self.faces is not None and self.faces.cell >= self.pass_cell else \
-                face_grid(self.mesh, self.pass_cell)
+                _PASS_GRIDS.get(self.mesh, lambda: FaceGrid.of(self.mesh, self.pass_cell), self.pass_cell)
             keep_runs_outside(grid, points, start[rest], counts[rest], clearance[rest])
 
     def free(self, rows: np.ndarray) -> np.ndarray:
