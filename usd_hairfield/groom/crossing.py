@@ -325,16 +325,18 @@ def turn_until_clear(faces: RisingFaces, tri: np.ndarray, draw) -> np.ndarray:
     k = len(tri)
     clear_at = np.full(k, np.nan)
     below = np.zeros(k)
-    rows = np.arange(k)
-    for turn in TURNS:
-        if not len(rows):
-            break
-        crosses, dips = crossing_hairs(faces, draw(rows, np.full(len(rows), turn)), tri[rows])
-        done = ~crosses & ~dips
-        clear_at[rows[done]] = turn
-        below[rows[~done]] = turn
-        rows = rows[~done]
-    rows = np.flatnonzero(np.isfinite(clear_at))
+    if not k:
+        return clear_at
+    # Every turn of the ladder at once (a hair's answer does not depend on the others drawn with
+    # it): the least that clears, and the one below it.
+    rows = np.tile(np.arange(k), len(TURNS))
+    crosses, dips = crossing_hairs(faces, draw(rows, np.repeat(TURNS, k)), tri[rows])
+    done = (~crosses & ~dips).reshape(len(TURNS), k)
+    least = np.argmax(done, axis=0)
+    cleared = done[least, np.arange(k)]
+    clear_at[cleared] = TURNS[least[cleared]]
+    below[cleared] = np.where(least[cleared] > 0, TURNS[np.maximum(least[cleared] - 1, 0)], 0.0)
+    rows = np.flatnonzero(cleared)
     for _ in range(REFINE):
         if not len(rows):
             break
