@@ -278,18 +278,19 @@ FINER_EDGES = 1.5
 FINER_WIDTHS = (1.0, 2.0)
 
 
-def face_grid(mesh: TriMesh, reach: float) -> FaceGrid:
+def face_grid(mesh: TriMesh, reach: float, finer: bool = True) -> FaceGrid:
     """The mesh's :class:`FaceGrid` for ``reach``, built once per mesh and reach (every chunk of a
-    coat asks for the same one; the answers do not depend on the cells' width beyond it)."""
+    coat asks for the same one; the answers do not depend on the cells' width beyond it, nor on the
+    finer grids: without ``finer``, one level, cheaper to build for a few hairs' queries)."""
     def build() -> FaceGrid:
         # Hair lies close over the skin: most points' nearest face is within a typical edge or
         # two, which cells that wide answer (FaceGrid.nearest); the others ask the reach's cells.
         edge = median_edge_length(mesh)
-        finer = None
-        for width in FINER_WIDTHS:
+        levels = None
+        for width in FINER_WIDTHS if finer else ():
             if FINER_EDGES * width * edge < reach:
-                finer = FaceGrid.of(mesh, width * edge, finer)
-        return FaceGrid.of(mesh, reach, finer)
+                levels = FaceGrid.of(mesh, width * edge, levels)
+        return FaceGrid.of(mesh, reach, levels)
 
     reach = float(reach)
-    return _GRIDS.get(mesh, build, reach)
+    return _GRIDS.get(mesh, build, (reach, bool(finer)))

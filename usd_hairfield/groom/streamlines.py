@@ -38,6 +38,7 @@ from .skin import clamp_weights, skin_walk
 #: A field that turns by more than this within the tangent plane over one step (cosine below) has
 #: met a sink or a singular point: the hair goes on straight instead (SPEC §9).
 SINGULAR_TURN = np.cos(np.radians(30.0))
+
 #: Edges a foot may cross in one step, per typical edge length the step spans (and at least, at most):
 #: a walk that runs out catches up on the next step.
 MOVES_PER_EDGE, MIN_MOVES, MAX_MOVES = 3, 4, 16
@@ -140,8 +141,9 @@ class Skin:
             points[start[moved][run] + offset] = draw(moved, turn[cleared])[0]
         rest = np.sort(np.concatenate([np.delete(bad, cleared), np.flatnonzero(dips)]))
         if len(rest):
-            keep_runs_outside(face_grid(self.mesh, self.pass_cell), points, start[rest], counts[rest],
-                              clearance[rest])
+            # One level of cells: a finer one answers the same, and costs more than these few hairs.
+            keep_runs_outside(face_grid(self.mesh, self.pass_cell, finer=False), points, start[rest],
+                              counts[rest], clearance[rest])
 
     def free(self, rows: np.ndarray) -> np.ndarray:
         """(k,) scene units: how long a straight hair may be from roots ``rows`` along their
