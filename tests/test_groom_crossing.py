@@ -84,3 +84,24 @@ def test_short_hair_two_edges_from_a_steep_fold_is_turned_up_over_the_wall(monke
         np.testing.assert_array_equal(h[0], b[0])
         assert abs(np.linalg.norm(np.diff(h, axis=0), axis=1).sum() - 2.5) < 1e-4
         assert h[-1, 2] > b[-1, 2]
+
+
+def test_a_convex_skin_lists_nothing_and_is_left_out_at_once(monkeypatch):
+    # A closed convex piece alone lies on or below each of its faces' planes: its triangles are left
+    # out of the table at once; searched pair by pair, they list nothing either. Two spheres within
+    # reach of each other are not alone, and each one's faces rise over the other's planes.
+    from meshes import icosphere
+    from usd_hairfield.mesh.topology import build_trimesh
+
+    sphere = icosphere(3, radius=1.0)
+    assert len(RisingFaces.of(sphere, 1.0).face) == 0
+    monkeypatch.setattr(crossing, "convex_triangles", lambda mesh, reach: np.zeros(len(mesh.triangles), bool))
+    assert len(RisingFaces.of(sphere, 1.0).face) == 0
+    monkeypatch.undo()
+    pair = build_trimesh(np.concatenate([sphere.points, sphere.points + [2.2, 0.0, 0.0]]),
+                         np.full(2 * len(sphere.triangles), 3),
+                         np.concatenate([sphere.triangles, sphere.triangles + len(sphere.points)]).ravel())
+    listed = RisingFaces.of(pair, 0.5)
+    owner = np.repeat(np.arange(len(pair.triangles)), np.diff(listed.first))
+    half = len(sphere.triangles)
+    assert len(listed.face) > 0 and np.all((owner < half) != (listed.face < half))

@@ -35,6 +35,7 @@ from ..memo import PerObject
 from ..mesh.geometry import row_norms, triangle_normals
 from ..mesh.topology import TriMesh
 from ..ragged import ragged_arange
+from .convex import convex_triangles
 from .pairs import close_pairs
 
 #: Hairs of one triangle whose joint box is tested against a listed face before each hair's own.
@@ -90,7 +91,10 @@ class RisingFaces:
     def of(cls, mesh: TriMesh, reach: float) -> "RisingFaces":
         """The lists for hairs up to ``reach`` (scene units) long: a face is listed for ``t`` when
         the triangles' bounding spheres lie within ``reach`` of each other and a corner of the face
-        that is not one of ``t``'s lies above the plane of ``t``."""
+        that is not one of ``t``'s lies above the plane of ``t``. Triangles of a closed convex piece
+        of skin with no other within twice the reach (:func:`.convex.convex_triangles`) are left
+        out at once: all of their piece lies on or below each one's plane (the pieces' convexity is
+        exact, above means by more than :data:`FLAT`)."""
         triangles = np.asarray(mesh.triangles, dtype=np.int64)
         corners = np.asarray(mesh.points, dtype=np.float64)[triangles]
         normal = triangle_normals(mesh)
@@ -104,8 +108,12 @@ class RisingFaces:
         dual1 = (g22[:, None] * e1 - g12[:, None] * e2) * inv[:, None]
         dual2 = (g11[:, None] * e2 - g12[:, None] * e1) * inv[:, None]
         level = np.einsum("ij,ij->i", corners[:, 0], normal)
-        t, f = _rising_pairs(np.asarray(mesh.points, dtype=np.float64), triangles, normal, level, centre,
-                             radius, float(reach))
+        # A triangle of a convex piece of skin alone within the reach lists nothing, and is listed
+        # by none: every face within its reach lies on that piece, on or below its plane.
+        kept = np.flatnonzero(~convex_triangles(mesh, reach))
+        t, f = _rising_pairs(np.asarray(mesh.points, dtype=np.float64), triangles[kept], normal[kept],
+                             level[kept], centre[kept], radius[kept], float(reach))
+        t, f = kept[t], kept[f]
         pad = (MARGIN * size)[:, None]
         low, high = (corners.min(axis=1) - pad).T, (corners.max(axis=1) + pad).T
         box32 = np.concatenate([np.nextafter(low.astype(np.float32), np.float32(-np.inf)),
@@ -128,6 +136,8 @@ def _rising_pairs(points, triangles, normal, level, centre, radius, reach) -> tu
     mesh's pairs come from every corner's height over every plane (rows of a face's corners ORed);
     a large one's from :func:`.pairs.close_pairs`, in blocks."""
     m = len(triangles)
+    if not m:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
     flat = FLAT * 2.0 * radius
     widest = float(radius.max(initial=0.0))
     parts = []
