@@ -51,10 +51,13 @@ def test_faces_out_of_reach_or_below_the_plane_are_not_listed():
     assert len(RisingFaces.of(sunk, 3.0).face) == 0
 
 
-def test_the_dense_and_the_searched_tables_are_the_same(monkeypatch):
+def test_the_dense_and_the_blocked_tables_are_the_same(monkeypatch):
     mesh = _valley(60.0)
     dense = RisingFaces.of(mesh, 2.5)
+    from usd_hairfield.groom import reach
+
     monkeypatch.setattr(crossing, "DENSE_PAIRS", 0)
+    monkeypatch.setattr(reach, "DENSE_PAIRS", 64)          # blocks of space, a cube's triangles each
     searched = RisingFaces.of(mesh, 2.5)
     np.testing.assert_array_equal(dense.first, searched.first)
     np.testing.assert_array_equal(dense.face, searched.face)

@@ -36,7 +36,7 @@ from ..mesh.geometry import row_norms, triangle_normals
 from ..mesh.topology import TriMesh
 from ..ragged import ragged_arange
 from .convex import convex_triangles
-from .pairs import close_pairs
+from .reach import pair_blocks
 
 #: Hairs of one triangle whose joint box is tested against a listed face before each hair's own.
 RUN = 16
@@ -134,7 +134,7 @@ def _rising_pairs(points, triangles, normal, level, centre, radius, reach) -> tu
     ``t`` (``normal``, ``level`` (m,): the planes' offsets along it) by more than :data:`FLAT` of
     ``t``'s size. A small
     mesh's pairs come from every corner's height over every plane (rows of a face's corners ORed);
-    a large one's from :func:`.pairs.close_pairs`, in blocks."""
+    a large one's in blocks of space (:func:`.reach.pair_blocks`)."""
     m = len(triangles)
     if not m:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
@@ -167,17 +167,32 @@ def _rising_pairs(points, triangles, normal, level, centre, radius, reach) -> tu
         t, f = np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
         order = np.argsort(t.astype(np.int16) if m <= 1 << 15 else t, kind="stable")   # radix
         return t[order], f[order]
-    for block in np.array_split(np.arange(m), max(1, m * 64 // PAIRS_PER_BLOCK)):
-        t, f = close_pairs(centre[block], reach + 2.0 * widest, centre)
-        t = block[t]
+    # A large mesh block by block: the triangles of one cube against the points of the 27 about it
+    # (reach.pair_blocks: every point within ``span`` of a block's centres is among its points, so
+    # are the corners of every face within the reach of them), then the faces all of whose corners
+    # are among those points (found from the points' fans), rows of their corners ORed.
+    span = reach + 3.0 * widest
+    corner_order = np.argsort(triangles.ravel(), kind="stable")
+    fan_start = np.searchsorted(triangles.ravel()[corner_order], np.arange(len(points) + 1))
+    local = np.full(len(points), -1, dtype=np.int64)
+    for rows, cols in pair_blocks(centre, points, span):
+        local[cols] = np.arange(len(cols))
+        run, j = ragged_arange(fan_start[cols + 1] - fan_start[cols])
+        faces = np.unique(corner_order[fan_start[cols][run] + j] // 3)
+        corner = local[triangles[faces]]
+        faces, corner = faces[(corner >= 0).all(axis=1)], corner[(corner >= 0).all(axis=1)]
+        height = np.multiply.outer(normal[rows, 0], points[cols, 0])
+        for axis in (1, 2):
+            height += np.multiply.outer(normal[rows, axis], points[cols, axis])
+        height -= level[rows, None]
+        above = height > flat[rows, None]
+        above[np.arange(len(rows))[:, None], local[triangles[rows]]] = False   # its own corners: on it
+        rising = above[:, corner[:, 0]] | above[:, corner[:, 1]] | above[:, corner[:, 2]]
+        t, f = np.nonzero(rising)
+        t, f = rows[t], faces[f]
         keep = (t != f) & (row_norms(centre[t] - centre[f]) <= reach + radius[t] + radius[f])
-        t, f = t[keep], f[keep]
-        rising = np.zeros(len(t), dtype=bool)
-        for k in range(3):
-            corner = triangles[f, k]
-            above = np.einsum("ij,ij->i", np.take(points, corner, axis=0), normal[t]) - level[t] > flat[t]
-            rising |= above & (corner != triangles[t, 0]) & (corner != triangles[t, 1]) & (corner != triangles[t, 2])
-        parts.append((t[rising], f[rising]))
+        parts.append((t[keep], f[keep]))
+        local[cols] = -1
     if not parts:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
     t, f = np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])

@@ -146,9 +146,9 @@ def _blocked_reach(free: np.ndarray, centre: np.ndarray, normal: np.ndarray, fir
     """Lower ``free`` (k, SECTORS) in place to the distance of every blocking skin sample from each
     centre (k, 3) in its sector, past ``near`` (k,); ``tilt`` (k,) radians taken off the lift and
     the fall (None: none). Blocks of centres against their candidate samples
-    (:func:`_pair_blocks`); the minimum does not depend on them."""
+    (:func:`pair_blocks`); the minimum does not depend on them."""
     at = points[samples]
-    for rows, cols in _pair_blocks(centre, at, radius):
+    for rows, cols in pair_blocks(centre, at, radius):
         i, j, x, y, height, flat, falls = _rising_or_falling(centre[rows], normal[rows], first[rows],
                                                       second[rows], at[cols], radius, rise,
                                                       None if tilt is None else tilt[rows])
@@ -165,7 +165,7 @@ def _blocked_reach(free: np.ndarray, centre: np.ndarray, normal: np.ndarray, fir
         np.minimum.at(free.reshape(-1), i[far] * SECTORS + _sector(x[far], y[far]), distance[far])
 
 
-def _pair_blocks(centre: np.ndarray, points: np.ndarray, radius: float) -> list[tuple[np.ndarray, np.ndarray]]:
+def pair_blocks(centre: np.ndarray, points: np.ndarray, radius: float) -> list[tuple[np.ndarray, np.ndarray]]:
     """(rows, cols): blocks of the centres and the points each block is measured against, every
     point within ``radius`` of a centre among its block's, at most about :data:`DENSE_PAIRS`
     (rows × cols) a block: all at once when that few, else the centres of each cube ``radius``
