@@ -32,11 +32,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..memo import PerObject
-from ..mesh.geometry import row_norms, triangle_normals
+from ..mesh.geometry import row_norms
 from ..mesh.topology import TriMesh
 from ..ragged import ragged_arange
 from .convex import convex_triangles
 from .reach import pair_blocks
+from .skin import skin_walk
 
 #: Hairs of one triangle whose joint box is tested against a listed face before each hair's own.
 RUN = 16
@@ -97,16 +98,11 @@ class RisingFaces:
         exact, above means by more than :data:`FLAT`)."""
         triangles = np.asarray(mesh.triangles, dtype=np.int64)
         corners = np.asarray(mesh.points, dtype=np.float64)[triangles]
-        normal = triangle_normals(mesh)
+        walk = skin_walk(mesh)                  # the faces' planes and their edges' dual bases
+        normal = walk.face_normal
         centre = corners.mean(axis=1)
         radius = row_norms(corners - centre[:, None]).max(axis=1, initial=0.0)
         size = np.maximum(2.0 * radius, 1e-300)
-        e1, e2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
-        g11, g12, g22 = (np.einsum("ij,ij->i", a, b) for a, b in ((e1, e1), (e1, e2), (e2, e2)))
-        det = g11 * g22 - g12 * g12
-        inv = np.divide(1.0, det, out=np.zeros_like(det), where=det > 1e-300 * (g11 * g22 + 1e-300))
-        dual1 = (g22[:, None] * e1 - g12[:, None] * e2) * inv[:, None]
-        dual2 = (g11[:, None] * e2 - g12[:, None] * e1) * inv[:, None]
         level = np.einsum("ij,ij->i", corners[:, 0], normal)
         # A triangle of a convex piece of skin alone within the reach lists nothing, and is listed
         # by none: every face within its reach lies on that piece, on or below its plane.
@@ -119,7 +115,7 @@ class RisingFaces:
         box32 = np.concatenate([np.nextafter(low.astype(np.float32), np.float32(-np.inf)),
                                 np.nextafter(high.astype(np.float32), np.float32(np.inf)), normal.T,
                                 np.abs(normal.T), level[None], MARGIN * size[None]]).astype(np.float32)
-        return cls(corners[:, 0].copy(), normal, dual1, dual2, size, level,
+        return cls(corners[:, 0].copy(), normal, walk.dual1, walk.dual2, size, level,
                    np.searchsorted(t, np.arange(len(corners) + 1)), f.astype(np.int32), box32,
                    float(np.abs(corners).max(initial=0.0)))
 
