@@ -75,3 +75,23 @@ def test_long_hair_on_a_dented_sphere_goes_through_the_pass(monkeypatch):
     seen = _passed(monkeypatch)
     _coat(_dented(), _meridian, 1.5, count=400)
     assert sum(seen) > 300
+
+
+def test_many_pieces_are_told_alone_block_by_block(monkeypatch):
+    # Sixty-four small spheres on a grid: those farther apart than twice the reach are alone, the
+    # close pair is not, the same when the boxes are compared a few rows at a time.
+    from usd_hairfield.groom import convex
+
+    ball = icosphere(1, radius=0.2)
+    offsets = [(3.0 * i, 3.0 * j, 0.0) for i in range(8) for j in range(8)] + [(0.5, 0.0, 0.0)]
+    mesh = build_trimesh(np.concatenate([ball.points + o for o in offsets]),
+                         np.full(len(offsets) * len(ball.triangles), 3),
+                         np.concatenate([ball.triangles + k * len(ball.points) for k in range(len(offsets))]).ravel())
+    whole = convex_triangles(mesh, 0.5)
+    monkeypatch.setattr(convex, "BOXES_PER_BLOCK", 100)
+    convex._CONVEX = convex.PerObject()
+    blocked = convex_triangles(mesh, 0.5)
+    np.testing.assert_array_equal(whole, blocked)
+    piece = mesh.triangle_component
+    assert not whole[piece == piece[0]].any() and not whole[piece == piece[-1]].any()
+    assert whole[piece == piece[len(ball.triangles)]].all()

@@ -108,3 +108,14 @@ def test_a_convex_skin_lists_nothing_and_is_left_out_at_once(monkeypatch):
     owner = np.repeat(np.arange(len(pair.triangles)), np.diff(listed.first))
     half = len(sphere.triangles)
     assert len(listed.face) > 0 and np.all((owner < half) != (listed.face < half))
+
+
+def test_a_face_of_no_area_is_never_crossed():
+    # A sliver whose corners lie on a line, above the floor: it has no inside; a hair passing
+    # beside its end (0.07 past it, its box overlapping the sliver's) crosses nothing.
+    points = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 0, 0.5], [2, 0.5, 0.5], [2, 1, 0.5]], dtype=float)
+    mesh = build_trimesh(points, np.array([3, 3]), np.array([0, 1, 2, 3, 4, 5]))
+    faces = RisingFaces.of(mesh, 3.0)
+    lines = _grid([[0.25, 0.25, 0.0], [1.0, 0.6, 0.3], [2.5, 1.3, 0.6]])     # at x = 2: y 1.07, z 0.5
+    crosses, dips = crossing_hairs(faces, lines, np.zeros(1, dtype=np.int64))
+    assert not crosses[0] and not dips[0]

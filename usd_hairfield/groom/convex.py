@@ -89,17 +89,27 @@ def _oriented(mesh: TriMesh) -> np.ndarray:
     return np.bincount(mesh.vertex_component[mesh.edges[bad, 0]], minlength=mesh.n_components) == 0
 
 
-def _alone(mesh: TriMesh, margin: float) -> np.ndarray:
-    """(n_components,) bool: the component's bounding box widened by ``margin`` (scene units)
-    meets no other component's box (step 4)."""
+def _alone(mesh: TriMesh, margin: float, rows: np.ndarray) -> np.ndarray:
+    """(len(rows),) bool: each of components ``rows``' bounding box widened by ``margin`` (scene
+    units) meets no other component's box (step 4); rows a block at a time against every box, so
+    the memory stays bounded however many pieces the mesh has."""
     n = mesh.n_components
     low = np.full((n, 3), np.inf)
     high = np.full((n, 3), -np.inf)
     used = np.unique(mesh.triangles)
     np.minimum.at(low, mesh.vertex_component[used], mesh.points[used])
     np.maximum.at(high, mesh.vertex_component[used], mesh.points[used])
-    meets = ((low[:, None] - margin <= high[None]) & (low[None] <= high[:, None] + margin)).all(axis=2)
-    return meets.sum(axis=1) <= 1                        # itself (a component without faces: none)
+    alone = np.zeros(len(rows), dtype=bool)
+    step = max(1, BOXES_PER_BLOCK // max(n, 1))
+    for at in range(0, len(rows), step):
+        r = rows[at:at + step]
+        meets = ((low[r, None] - margin <= high[None]) & (low[None] <= high[r, None] + margin)).all(axis=2)
+        alone[at:at + step] = meets.sum(axis=1) <= 1     # itself (a component without faces: none)
+    return alone
+
+
+#: (component, component) box pairs compared at once (bounds the memory on a mesh of many pieces).
+BOXES_PER_BLOCK = 1 << 22
 
 
 _CONVEX = PerObject()
@@ -109,7 +119,9 @@ def convex_triangles(mesh: TriMesh, reach: float) -> np.ndarray:
     """(m,) bool: the triangles on a convex component alone within twice ``reach`` (scene units, the
     coat's longest hair) of its box, built once per mesh and reach (steps 1, 2 and 4)."""
     def build() -> np.ndarray:
-        good = convex_components(mesh) & _alone(mesh, 2.0 * float(reach))
+        good = convex_components(mesh)
+        rows = np.flatnonzero(good)
+        good[rows] = _alone(mesh, 2.0 * float(reach), rows)
         return good[mesh.triangle_component]
 
     return _CONVEX.get(mesh, build, float(reach))

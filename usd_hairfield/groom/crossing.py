@@ -106,7 +106,9 @@ class RisingFaces:
         level = np.einsum("ij,ij->i", corners[:, 0], normal)
         # A triangle of a convex piece of skin alone within the reach lists nothing, and is listed
         # by none: every face within its reach lies on that piece, on or below its plane.
-        kept = np.flatnonzero(~convex_triangles(mesh, reach))
+        # A face of no area (its corners on a line) has no inside to cross: its edges are its
+        # neighbours'.
+        kept = np.flatnonzero(~convex_triangles(mesh, reach) & (np.abs(normal).sum(axis=1) > 0.0))
         t, f = _rising_pairs(np.asarray(mesh.points, dtype=np.float64), triangles[kept], normal[kept],
                              level[kept], centre[kept], radius[kept], float(reach))
         t, f = kept[t], kept[f]

@@ -61,8 +61,8 @@ class Skin:
     lean : (m,) and (m, 3) radians, the most any root's hair on each triangle may need to turn up
         for its face and for the face across each valley edge (:func:`.reach.face_lean`).
     face_reach : scene units, the reach of the skin's faces by grid cell for the last pass that
-        keeps hair outside (:func:`.clearance.keep_outside`, :attr:`faces`); None when no hair is
-        longer than ``checked_length``.
+        keeps hair outside (:func:`.clearance.keep_outside`, :attr:`faces`); None for a short coat
+        (no streamline, no straight hair longer than ``checked_length``).
     convex : (m,) bool, the triangles whose hairs kept over their faces' planes need no pass
         (:func:`.convex.convex_triangles`); None with no pass.
     checked_length : scene units: straight hairs longer than this go through that pass (and every
@@ -301,6 +301,6 @@ def checked_length(mesh: TriMesh) -> float:
     """Scene units: straight hairs longer than :data:`CHECKED_EDGES` median edges are kept off all
     skin by the last pass, like every streamline; shorter ones are tested exactly against the faces
     that rise in their way (:mod:`.crossing`) and turned up where they cross one. Coats with no hair
-    longer grow straight (:func:`.coat.grows_over_skin`): the pass costs its nearest-face queries on
-    every point, the test a few (hair, face) pairs a hair."""
+    longer grow straight, but under gravity (:func:`.coat.grows_over_skin`): the pass costs its
+    nearest-face queries on every point, the test a few (hair, face) pairs a hair."""
     return CHECKED_EDGES * median_edge_length(mesh)

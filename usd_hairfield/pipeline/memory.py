@@ -19,7 +19,7 @@ def _trim():
     # ``ldconfig`` in a child process, and loads ``subprocess`` to do so).
     try:
         return ctypes.CDLL(None).malloc_trim
-    except (OSError, AttributeError):
+    except (OSError, AttributeError, TypeError):
         return None
 
 
