@@ -55,3 +55,20 @@ def test_the_last_pass_never_judges_a_point_beyond_its_grid_s_reach():
     # hairs standing straight out of the sphere, seven edges long in segments of one, keep every point
     lines = d[:500, None] * (1.0 + edge * np.arange(8.0))[None, :, None]
     np.testing.assert_array_equal(keep_outside(grid, lines, np.full(500, 0.05 * edge)), lines)
+
+
+def test_a_segment_longer_than_the_grid_s_cells_is_still_kept_out_of_the_skin():
+    # A long straight hair's segments can be longer than the pass's cells (sized for streamlines):
+    # such a segment may end deeper in the skin than a cell, with no face within its cells; its end
+    # is judged by the nearest face its cell lists, and lifted out.
+    from meshes import icosphere as sphere
+    from usd_hairfield.groom.clearance import FaceGrid, keep_outside
+
+    mesh = sphere(3, radius=1.0)
+    grid = FaceGrid.of(mesh, 0.1)
+    direction = np.array([0.3, 0.5, 0.81])
+    direction /= np.linalg.norm(direction)
+    lines = np.array([[direction * 1.2, direction * 1.05, direction * 0.83]])
+    kept = keep_outside(grid, lines, np.array([0.01]))
+    assert np.linalg.norm(kept[0, 2]) > 0.98                          # out of the sphere again
+    np.testing.assert_allclose(np.linalg.norm(np.diff(kept[0], axis=0), axis=1), [0.15, 0.22], rtol=1e-6)

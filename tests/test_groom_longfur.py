@@ -247,24 +247,3 @@ def test_short_hair_leaving_its_triangle_across_a_valley_clears_the_face_beyond(
     lengths = [np.linalg.norm(np.diff(h, axis=0), axis=1).sum() for h in beside]
     np.testing.assert_allclose(lengths, 1.5, rtol=1e-5)
 
-
-def test_the_last_pass_cells_hold_every_segment_it_takes():
-    # The pass finds a segment's end inside the skin only among the faces within a cell of it: its
-    # cells must hold the longest segment of any hair it takes, a long straight hair's (four or so
-    # segments) as well as a streamline's (ten or more), and the hair's radius.
-    from usd_hairfield.groom.coat import coat_skin, grow_chunk, plan_coat
-    from usd_hairfield.groom.shapes import TypeTable
-
-    mesh = torus(48, 24)
-    field = Stand(mesh, lambda p: np.stack([-p[:, 1], p[:, 0], np.zeros(len(p))], axis=1))
-    types = {"guard": {"fraction": 1.0, "lengthMean": 0.7, "lengthStdDev": 0.1}, **STRAIGHT}
-    request = CoatRequest(mm_per_unit=1.0, hair_types=types, seed=5, count=3000)
-    plan = plan_coat(mesh, field, request)
-    coat = grow_chunk(mesh, field, plan, 0, plan.n_hairs)
-    table = TypeTable.of(plan.types, request.mm_per_unit, request.length_scale)
-    skin = coat_skin(mesh, field, plan, table, np.radians(request.lift_angle))
-    hairs = _hairs(coat)
-    straight = [h for h in hairs if len(h) < 11]
-    assert len(straight) > 100 and len(straight) < len(hairs)           # both kinds in the coat
-    longest = max(np.linalg.norm(np.diff(h, axis=0), axis=1).max() for h in hairs)
-    assert longest + 0.5 * coat.widths.max() <= skin.face_reach

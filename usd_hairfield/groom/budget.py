@@ -61,9 +61,8 @@ COAT_HAIR_BYTES = 56
 CONVERT_HAIR_BYTES = 48
 #: Growth temporaries per segment of a hair of a block being grown.
 BLOCK_BYTES_PER_SEGMENT = 150
-#: Bytes of one (point, face) pair of a clearance query at its peak: its indices (16), the gap (24),
-#: its height, distance across and lower bound (24), the kept pairs' copies and closest points (~32).
-PAIR_BYTES = 96
+#: Bytes of one (point, face) pair of a clearance query: indices, distances, vectors.
+PAIR_BYTES = 48
 #: The process before any hair: interpreter, numpy, USD, a small mesh and its field.
 RUNTIME_BYTES = 160 << 20
 

@@ -82,11 +82,11 @@ class FaceGrid:
         key, first, triangle = _cell_lists(lo, span, shape)
         return cls(corners, triangle_normals(mesh), centre, radius, low, shape, cell, key, first, triangle, finer)
 
-    def nearest(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def nearest(self, q: np.ndarray, beyond: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The nearest face point of points ``q`` (k, 3) among the faces in their 27 cells.
 
-        Returns ``found`` (k,) bool (a face within the cells' width; none is reported beyond it),
-        ``closest`` (k, 3) the point on it and
+        Returns ``found`` (k,) bool (a face within the cells' width; none is reported beyond it,
+        but with ``beyond``: then the nearest listed face), ``closest`` (k, 3) the point on it and
         ``normal`` (k, 3) the face's normal (see the module docstring for faces equally near).
 
         With a :attr:`finer` grid (itself perhaps with a finer one), its cells answer first: a
@@ -110,7 +110,8 @@ class FaceGrid:
             found[at], closest[at], normal[at] = self._nearest(q[at])
         # Every face within a cell's width of a point is listed in its cell, not every one beyond:
         # a farther nearest listed face need not be the nearest, nor the side of it the point's side.
-        found[rest] &= row_norms(q[rest] - closest[rest]) <= self.cell * (1 + 1e-9)
+        if not beyond:
+            found[rest] &= row_norms(q[rest] - closest[rest]) <= self.cell * (1 + 1e-9)
         return found, closest, normal
 
     def _nearest(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -229,7 +230,7 @@ def keep_outside(grid: FaceGrid, points: np.ndarray, clearance: np.ndarray) -> n
         away -= length
         rows = np.flatnonzero((length > 0.0) & (away < clearance))
         for round_ in range(ROUNDS + 1):
-            low, distance, lifted, normal = _low(grid, q[rows], clearance[rows])
+            low, distance, lifted, normal = _low(grid, q[rows], clearance[rows], length[rows])
             if round_ == 0:
                 away[rows] = distance
             if not len(low):
@@ -258,13 +259,20 @@ def keep_runs_outside(grid: FaceGrid, points: np.ndarray, start: np.ndarray, cou
     points[at[changed]] = moved[changed]
 
 
-def _low(grid: FaceGrid, q: np.ndarray, clearance: np.ndarray) -> tuple[np.ndarray, ...]:
+def _low(grid: FaceGrid, q: np.ndarray, clearance: np.ndarray, step: np.ndarray) -> tuple[np.ndarray, ...]:
     """The rows of points ``q`` inside or below ``clearance``; every point's distance from the faces
     (the grid's cell where none is within its cells: at least that); where the low ones lift to,
-    ``clearance`` over their nearest face point along its face's normal; and that normal."""
-    found, closest, normal = grid.nearest(q)
+    ``clearance`` over their nearest face point along its face's normal; and that normal.
+
+    A point is judged by the faces within a cell's width: one farther from all of them is outside
+    when its segment (``step`` (k,) long) is shorter than the cell less the clearance, for the
+    segment started outside. A longer segment (a long straight hair's) may end deep in the skin:
+    its end is judged by the nearest face listed in its cell, as near as the grid knows."""
+    found, closest, normal = grid.nearest(q, beyond=True)
     gap = q - closest
-    distance = np.where(found, row_norms(gap), grid.cell)
+    distance = row_norms(gap)
+    found &= (distance <= grid.cell * (1 + 1e-9)) | (step > grid.cell - clearance)
+    distance = np.where(found, distance, grid.cell)
     low = np.flatnonzero(found & ((np.einsum("ij,ij->i", gap, normal) < 0.0)
                                   | (distance < clearance * (1 - 1e-6))))
     return low, distance, closest[low] + clearance[low, None] * normal[low], normal[low]

@@ -29,7 +29,7 @@ from .roots import blue_noise_roots, white_noise_roots
 from .sampling import allocate
 from .reach import ReachTable, face_lean, reach_table
 from .convex import convex_triangles
-from .shapes import (GROW_BLOCK, LAID_SEGMENTS, MIN_SEGMENTS, PIECE_JITTER, SIZE_CUT, TypeTable, grow_shapes,
+from .shapes import (GROW_BLOCK, LAID_SEGMENTS, PIECE_JITTER, SIZE_CUT, TypeTable, grow_shapes,
                      hair_point_counts)
 from .skin import skin_walk
 from .streamlines import Skin, checked_length, walk_moves
@@ -315,14 +315,13 @@ def _build_coat_skin(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, table: 
     present = np.bincount(plan.type_id, minlength=len(plan.types)) > 0
     reach, rise = coat_reach(table, present, lift)
     checked = checked_length(mesh)
-    # The last pass's cells hold the longest segment of a hair it takes (its pieces' jitter at the
-    # extremes; a straight hair's, of at least MIN_SEGMENTS, is longer than a streamline's: a
-    # segment longer than a cell could end deep in the skin with no face within its cells, and be
-    # left there) and the thickest hair's radius. The straight hairs it does not take are decided on
-    # their points against the faces that rise in their way (:mod:`.crossing`), of a short coat
+    # The last pass's cells hold a streamline's longest segment (its pieces' jitter at the extremes)
+    # and the thickest hair's radius; a long straight hair's longer segments are judged by the
+    # nearest face its cells list (clearance._low). The straight hairs it does not take are decided
+    # on their points against the faces that rise in their way (:mod:`.crossing`), of a short coat
     # every hair.
     radius = 0.5 * float(np.max((table.diameter_mean + SIZE_CUT * table.diameter_std_dev)[present], initial=0.0))
-    longest = reach * (1.0 + PIECE_JITTER) / (1.0 - PIECE_JITTER) / min(LAID_SEGMENTS, MIN_SEGMENTS)
+    longest = reach * (1.0 + PIECE_JITTER) / (1.0 - PIECE_JITTER) / LAID_SEGMENTS
     if not grows_over_skin(plan, reach, checked):
         return CoatSkin(None, down, 0, lean, None, np.inf, reach, reach + radius)
     # Every streamline goes through the last pass; its grid is built only when a hair needs it
