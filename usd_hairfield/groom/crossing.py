@@ -230,8 +230,12 @@ def crossing_hairs(faces: RisingFaces, xyz: np.ndarray, tri: np.ndarray) -> tupl
     lowest = np.full(k, np.inf, dtype=np.float32)
     for j in range(1, xyz.shape[1]):
         np.minimum(lowest, ((xyz[:, j] - xyz[:, 0]) * n32).sum(axis=0), out=lowest)
-    # Within FLAT of the plane counts as on it, and so does a float32 rounding of the coordinates.
-    slack = FLAT * np.take(faces.size, tri) + 1e-6 * np.abs(xyz[:, 0]).max(axis=0)
+    # Within FLAT of the plane counts as on it, and so does a float32 rounding of the coordinates
+    # and of the points' offsets from the root.
+    reach = np.abs(xyz[:, -1] - xyz[:, 0]).max(axis=0)
+    for j in range(1, xyz.shape[1] - 1):
+        np.maximum(reach, np.abs(xyz[:, j] - xyz[:, 0]).max(axis=0), out=reach)
+    slack = FLAT * np.take(faces.size, tri) + 1e-6 * (np.abs(xyz[:, 0]).max(axis=0) + 3.0 * reach)
     dips = lowest <= (slack - own).astype(np.float32)
     candidates = np.flatnonzero(~dips & (faces.listed(tri) > 0))
     if not len(candidates):
