@@ -82,11 +82,13 @@ class FaceGrid:
         key, first, triangle = _cell_lists(lo, span, shape)
         return cls(corners, triangle_normals(mesh), centre, radius, low, shape, cell, key, first, triangle, finer)
 
-    def nearest(self, q: np.ndarray, beyond: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def nearest(self, q: np.ndarray, beyond: np.ndarray | bool = False
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The nearest face point of points ``q`` (k, 3) among the faces in their 27 cells.
 
         Returns ``found`` (k,) bool (a face within the cells' width; none is reported beyond it,
-        but with ``beyond``: then the nearest listed face), ``closest`` (k, 3) the point on it and
+        but for the points ``beyond`` ((k,) bool, or one for all): for those the nearest listed
+        face), ``closest`` (k, 3) the point on it and
         ``normal`` (k, 3) the face's normal (see the module docstring for faces equally near).
 
         With a :attr:`finer` grid (itself perhaps with a finer one), its cells answer first: a
@@ -110,8 +112,8 @@ class FaceGrid:
             found[at], closest[at], normal[at] = self._nearest(q[at])
         # Every face within a cell's width of a point is listed in its cell, not every one beyond:
         # a farther nearest listed face need not be the nearest, nor the side of it the point's side.
-        if not beyond:
-            found[rest] &= row_norms(q[rest] - closest[rest]) <= self.cell * (1 + 1e-9)
+        far = row_norms(q[rest] - closest[rest]) > self.cell * (1 + 1e-9)
+        found[rest] &= ~far | np.broadcast_to(beyond, len(q))[rest]
         return found, closest, normal
 
     def _nearest(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -268,11 +270,9 @@ def _low(grid: FaceGrid, q: np.ndarray, clearance: np.ndarray, step: np.ndarray)
     when its segment (``step`` (k,) long) is shorter than the cell less the clearance, for the
     segment started outside. A longer segment (a long straight hair's) may end deep in the skin:
     its end is judged by the nearest face listed in its cell, as near as the grid knows."""
-    found, closest, normal = grid.nearest(q, beyond=True)
+    found, closest, normal = grid.nearest(q, beyond=step > grid.cell - clearance)
     gap = q - closest
-    distance = row_norms(gap)
-    found &= (distance <= grid.cell * (1 + 1e-9)) | (step > grid.cell - clearance)
-    distance = np.where(found, distance, grid.cell)
+    distance = np.where(found, row_norms(gap), grid.cell)
     low = np.flatnonzero(found & ((np.einsum("ij,ij->i", gap, normal) < 0.0)
                                   | (distance < clearance * (1 - 1e-6))))
     return low, distance, closest[low] + clearance[low, None] * normal[low], normal[low]
