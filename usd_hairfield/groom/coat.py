@@ -27,12 +27,12 @@ from .proxy import proxy_subset
 from .request import CoatRequest, check_request
 from .roots import blue_noise_roots, white_noise_roots
 from .sampling import allocate
-from .reach import ReachTable, face_lean, reach_table
+from .reach import face_lean, reach_table
 from .convex import convex_triangles
 from .shapes import (GROW_BLOCK, LAID_SEGMENTS, PIECE_JITTER, SIZE_CUT, TypeTable, grow_shapes,
                      hair_point_counts)
 from .skin import skin_walk
-from .streamlines import Skin, checked_length, walk_moves
+from .streamlines import CoatSkin, Skin, checked_length, walk_moves
 
 
 class FieldSampler(Protocol):
@@ -275,26 +275,7 @@ def skin_of(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, tri: np.ndarray,
     """The :class:`Skin` a chunk's hairs are drawn against: its roots, and the coat's tables
     (:func:`coat_skin`, built once per plan whatever the chunk); a short coat's has no reach table
     (:func:`grows_over_skin`): its hairs are drawn straight, turned up to clear the faces ahead."""
-    skin = coat_skin(mesh, field, plan, table, lift)
-    return Skin(mesh, field, tri, bary, root, direction, normal, skin.reach, skin.down,
-                float(plan.request.gravity), skin.moves, skin.lean, skin.face_reach, skin.checked_length,
-                skin.straight_reach, skin.pass_cell, skin.convex)
-
-
-@dataclass(frozen=True, eq=False)
-class CoatSkin:
-    """What every chunk of a coat shares (see :class:`.streamlines.Skin`); ``reach`` None for a
-    short coat and under gravity."""
-
-    reach: ReachTable | None
-    down: np.ndarray
-    moves: int
-    lean: tuple[np.ndarray, np.ndarray]
-    face_reach: float | None
-    checked_length: float
-    straight_reach: float
-    pass_cell: float
-    convex: np.ndarray | None = None
+    return Skin(mesh, field, tri, bary, root, direction, normal, coat_skin(mesh, field, plan, table, lift))
 
 
 _COAT_SKINS = PerObject()
@@ -323,12 +304,13 @@ def _build_coat_skin(mesh: TriMesh, field: FieldSampler, plan: CoatPlan, table: 
     radius = 0.5 * float(np.max((table.diameter_mean + SIZE_CUT * table.diameter_std_dev)[present], initial=0.0))
     longest = reach * (1.0 + PIECE_JITTER) / (1.0 - PIECE_JITTER) / LAID_SEGMENTS
     if not grows_over_skin(plan, reach, checked):
-        return CoatSkin(None, down, 0, lean, None, np.inf, reach, reach + radius)
+        return CoatSkin(None, down, float(plan.request.gravity), 0, lean, None, np.inf, reach, reach + radius)
     # Every streamline goes through the last pass; its grid is built only when a hair needs it
     # (streamlines.Skin.faces). Under gravity every hair is a streamline settled all the way: no
     # table asked (Skin.too_long).
     table = reach_table(mesh, reach, rise) if plan.request.gravity <= 0 else None
-    return CoatSkin(table, down, walk_moves(mesh, reach / LAID_SEGMENTS), lean, longest + radius, checked,
+    return CoatSkin(table, down, float(plan.request.gravity), walk_moves(mesh, reach / LAID_SEGMENTS), lean,
+                    longest + radius, checked,
                     min(reach, checked), checked + radius, convex_triangles(mesh, reach + radius))
 
 

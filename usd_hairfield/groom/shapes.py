@@ -187,7 +187,7 @@ def grow_shapes(root: np.ndarray, direction: np.ndarray, normal: np.ndarray, typ
         # Long straight hairs go through the streamlines' last pass too (a fold, a leg by the belly
         # may lie in their way); the others are turned up where they cross the skin.
         rows = np.arange(len(type_id))[drawn]
-        checked = length[rows] > skin.checked_length
+        checked = length[rows] > skin.coat.checked_length
         long = rows[checked]
         skin.keep_runs_outside(long, out.points, out.start[long], counts[long], 0.5 * diameter[long])
         short = np.flatnonzero(~checked)          # among the drawn hairs

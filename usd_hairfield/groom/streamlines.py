@@ -38,47 +38,37 @@ from .skin import clamp_weights, skin_walk
 #: A field that turns by more than this within the tangent plane over one step (cosine below) has
 #: met a sink or a singular point: the hair goes on straight instead (SPEC §9).
 SINGULAR_TURN = np.cos(np.radians(30.0))
-
 #: Edges a foot may cross in one step, per typical edge length the step spans (and at least, at most):
 #: a walk that runs out catches up on the next step.
 MOVES_PER_EDGE, MIN_MOVES, MAX_MOVES = 3, 4, 16
 
 
 @dataclass(frozen=True, eq=False)
-class Skin:
-    """What drawing one chunk's hairs against the skin needs: the mesh, its field and the roots.
+class CoatSkin:
+    """What every chunk of a coat shares to draw its hairs against the skin (built once per plan,
+    :func:`.coat.coat_skin`).
 
     Attributes
     ----------
-    mesh : the skin; field : its field (``normals`` and ``directions``).
-    triangle, barycentric : (h,) and (h, 3) the roots; root : (h, 3) their positions;
-    direction, normal : (h, 3) the field's unit direction and the smooth normal at the roots.
     reach : which hairs a straight line draws well (:class:`.reach.ReachTable`); None for a short
         coat (:func:`.coat.grows_over_skin`): every hair is drawn straight, turned up to clear the
-        faces ahead (:meth:`tilt`); None under gravity too (every hair is a streamline).
+        faces ahead (:meth:`Skin.tilt`); None under gravity too (every hair is a streamline).
     down : (3,) unit mesh-local −upAxis; gravity : 0…1 (every hair is a streamline under gravity).
     moves : edges a foot may cross per step (:func:`walk_moves`, the coat's).
     lean : (m,) and (m, 3) radians, the most any root's hair on each triangle may need to turn up
         for its face and for the face across each valley edge (:func:`.reach.face_lean`).
     face_reach : scene units, the reach of the skin's faces by grid cell for the last pass that
-        keeps hair outside (:func:`.clearance.keep_outside`, :attr:`faces`); None for a short coat
-        (no streamline, no straight hair longer than ``checked_length``).
-    convex : (m,) bool, the triangles whose hairs kept over their faces' planes need no pass
-        (:func:`.convex.convex_triangles`); None with no pass.
+        keeps hair outside (:func:`.clearance.keep_outside`, :attr:`Skin.faces`); None for a short
+        coat (no streamline, no straight hair longer than ``checked_length``).
     checked_length : scene units: straight hairs longer than this go through that pass (and every
         streamline); :func:`checked_length`.
     straight_reach : scene units, the longest straight hair not checked so: those are decided on
-        their points against the faces rising within that reach (:meth:`keep_drawn_outside`).
+        their points against the faces rising within that reach (:meth:`Skin.keep_drawn_outside`).
     pass_cell : scene units, the cells of the last pass's grid for straight hairs no turn clears.
+    convex : (m,) bool, the triangles whose hairs kept over their faces' planes need no pass
+        (:func:`.convex.convex_triangles`); None with no pass.
     """
 
-    mesh: TriMesh
-    field: object
-    triangle: np.ndarray
-    barycentric: np.ndarray
-    root: np.ndarray
-    direction: np.ndarray
-    normal: np.ndarray
     reach: ReachTable | None
     down: np.ndarray
     gravity: float
@@ -90,19 +80,41 @@ class Skin:
     pass_cell: float
     convex: np.ndarray | None = None
 
+
+@dataclass(frozen=True, eq=False)
+class Skin:
+    """What drawing one chunk's hairs against the skin needs: the mesh, its field and the roots.
+
+    Attributes
+    ----------
+    mesh : the skin; field : its field (``normals`` and ``directions``).
+    triangle, barycentric : (h,) and (h, 3) the roots; root : (h, 3) their positions;
+    direction, normal : (h, 3) the field's unit direction and the smooth normal at the roots.
+    coat : the coat's tables (:class:`CoatSkin`), the same for every chunk.
+    """
+
+    mesh: TriMesh
+    field: object
+    triangle: np.ndarray
+    barycentric: np.ndarray
+    root: np.ndarray
+    direction: np.ndarray
+    normal: np.ndarray
+    coat: CoatSkin
+
     @property
     def faces(self) -> FaceGrid:
         """The last pass's grid, built the first time a hair needs the pass (once per mesh)."""
-        return face_grid(self.mesh, self.face_reach)
+        return face_grid(self.mesh, self.coat.face_reach)
 
     def too_long(self, length: np.ndarray) -> np.ndarray:
         """(h,) bool: the hairs of ``length`` (h,) scene units a straight line does not draw well —
         every hair under gravity."""
-        if self.gravity > 0.0:
+        if self.coat.gravity > 0.0:
             return np.ones(len(self.triangle), dtype=bool)
-        if self.reach is None:
+        if self.coat.reach is None:
             return np.zeros(len(self.triangle), dtype=bool)
-        return self.reach.too_long(self.triangle, self.direction, length)
+        return self.coat.reach.too_long(self.triangle, self.direction, length)
 
     def keep_runs_outside(self, rows: np.ndarray, points: np.ndarray, start: np.ndarray,
                           counts: np.ndarray, clearance: np.ndarray) -> None:
@@ -111,7 +123,7 @@ class Skin:
         if not len(rows):
             return
         need = np.ones(len(rows), dtype=bool)
-        on = np.flatnonzero(self.convex[self.triangle[rows]])
+        on = np.flatnonzero(self.coat.convex[self.triangle[rows]])
         if len(on):
             lines = padded_runs(points, start[on], counts[on])[0].astype(np.float64)
             need[on] = ~outside(self.mesh, self.triangle[rows[on]], lines, clearance[on])
@@ -129,7 +141,7 @@ class Skin:
         place; every other hair keeps its bytes."""
         if not len(rows):
             return
-        faces = rising_faces(self.mesh, self.straight_reach)
+        faces = rising_faces(self.mesh, self.coat.straight_reach)
         tri = np.take(self.triangle, rows)
         crosses, dips = crossing_hairs(faces, xyz, tri)
         bad = np.flatnonzero(crosses)
@@ -142,15 +154,15 @@ class Skin:
         rest = np.sort(np.concatenate([np.delete(bad, cleared), np.flatnonzero(dips)]))
         if len(rest):
             # One level of cells: a finer one answers the same, and costs more than these few hairs.
-            keep_runs_outside(face_grid(self.mesh, self.pass_cell, finer=False), points, start[rest],
+            keep_runs_outside(face_grid(self.mesh, self.coat.pass_cell, finer=False), points, start[rest],
                               counts[rest], clearance[rest])
 
     def free(self, rows: np.ndarray) -> np.ndarray:
         """(k,) scene units: how long a straight hair may be from roots ``rows`` along their
         direction (:meth:`.reach.ReachTable.free_length`); 0 under gravity."""
-        if self.gravity > 0.0:
+        if self.coat.gravity > 0.0:
             return np.zeros(len(rows))
-        return self.reach.free_length(self.triangle[rows], self.direction[rows])
+        return self.coat.reach.free_length(self.triangle[rows], self.direction[rows])
 
     def tilt(self, lowest: np.ndarray, rows) -> np.ndarray:
         """(k,) radians that hairs ``rows`` (an index or a slice) drawn in their root's frame, whose
@@ -160,9 +172,9 @@ class Skin:
         tri = self.triangle[rows]
         hair = np.arange(len(self.triangle))[rows]
         neighbour = skin_walk(self.mesh).neighbour
-        own, valley = self.lean
+        own, valley = self.coat.lean
         # Only a root whose face (or valley neighbour) leans away from its corners' normals by about
-        # the hair's lowest angle can need it (:attr:`lean`), and of those only the hairs whose
+        # the hair's lowest angle can need it (:attr:`CoatSkin.lean`), and of those only the hairs whose
         # plane the face rises across (:func:`.reach.may_tilt`): the others skip the arctangents.
         at = np.flatnonzero(np.take(own, tri) + 1e-9 > lowest)
         self._turn_up(tilt, at, np.take(tri, at), hair, lowest)
@@ -204,10 +216,10 @@ class Skin:
         lengthScale 2.5, 24 of the 39,254 points of its 3,578 streamlines shorter than
         :attr:`checked_length` lay inside the body before they went through the pass)."""
         lines, feet = lay_streamlines(self.mesh, self.field, self.triangle[rows], self.barycentric[rows],
-                                      self.root[rows], seg_length, elevation, along, clearance, self.down,
-                                      self.gravity, self.moves)
+                                      self.root[rows], seg_length, elevation, along, clearance, self.coat.down,
+                                      self.coat.gravity, self.coat.moves)
         checked = np.arange(len(rows))
-        on = checked[self.convex[feet[:, 0]]]
+        on = checked[self.coat.convex[feet[:, 0]]]
         checked = np.setdiff1d(checked, on[outside(self.mesh, feet[on], lines[on], clearance[on])])
         if len(checked):
             lines[checked] = keep_outside(self.faces, lines[checked], clearance[checked])
