@@ -47,11 +47,9 @@ MARGIN = 1e-5
 #: hair's point as dipping to it: the rounding of coplanar faces decides nothing.
 FLAT = 1e-7
 #: Up to this many (triangle, triangle) or (triangle, corner) pairs the table looks at every one; above,
-#: it searches them.
+#: it takes them in blocks of space (:func:`.reach.pair_blocks`).
 DENSE_PAIRS = 1 << 22
-#: Pairs looked at at once building a large mesh's table (triangle, triangle), and a small one's
-#: (triangle, corner) or (triangle, triangle) heights and flags.
-PAIRS_PER_BLOCK = 1 << 20
+#: (triangle, corner) heights and (triangle, triangle) flags a small mesh's table makes at once.
 DENSE_BLOCK = 1 << 17
 #: (hair, face) pairs tested at once: the temporaries stay small (fresh memory costs page faults).
 SLOTS_PER_BLOCK = 1 << 16
