@@ -52,6 +52,27 @@ def test_process_through_the_installed_entry_point(tmp_path):
     assert len(read_curves(tmp_path / "out" / "ball.groomed.usda", "/World/Ball_hair/curves")["counts"]) == 300
 
 
+def test_the_command_ends_with_main_status_and_every_line_said(tmp_path):
+    """The command ends the process at once after :func:`main` (no heap teardown): its exit status
+    is still main's, and what it printed into a pipe (block-buffered) and logged still arrives."""
+    env = {key: value for key, value in os.environ.items() if key != "PYTHONUNBUFFERED"}
+    env["PYTHONPATH"] = str(ROOT)
+
+    def command(*args):
+        return subprocess.run(usdhair_command() + [str(a) for a in args], capture_output=True, text=True,
+                              env=env, timeout=300)
+
+    source = sphere_asset(tmp_path / "ball.usda", count=300)
+    done = command("process", source, "-o", tmp_path / "ball.hair.usdc")
+    assert done.returncode == 0, done.stderr
+    assert done.stderr.rstrip().splitlines()[-1].startswith("usdhair: wrote ")   # the last log line
+    assert (tmp_path / "ball.groomed.usda").is_file()
+    done = command("plugin-path")
+    assert done.returncode == 0 and Path(done.stdout.strip()) == plugin_path()
+    done = command("process", tmp_path / "nope.usda")
+    assert done.returncode == 2 and "no such file" in done.stderr
+
+
 def test_help_and_plugin_path(capsys):
     with pytest.raises(SystemExit) as exit_info:
         main(["--help"])

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 
 from usd_hairfield import __version__
@@ -216,5 +217,24 @@ class _Formatter(logging.Formatter):
         return f"usdhair: {level}{record.getMessage()}"
 
 
+def run() -> None:
+    """The ``usdhair`` command: :func:`main`, then the process ends at once with its status.
+
+    By then every file is written and closed (each renamed into place whole), so what a normal
+    interpreter exit would add is only tearing down the heap and the libraries: freeing a coat's
+    arrays one by one, USD's registries. On the mouse that was 60–90 ms of a second
+    (``benchmarks/RESULTS.md``). The standard streams and the log are flushed first; an exception
+    that :func:`main` lets through ends the process the usual way, with its traceback.
+    """
+    status = main()
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):            # a closed pipe or stream: nothing more to say
+            pass
+    os._exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()
