@@ -7,6 +7,12 @@ updates the hash here in the same commit and says why in its message.
 The hash is of the hair layer's full text (``Sdf.Layer.ExportToString``: every prim, attribute, value
 and metadata, floats at full precision), so it does not depend on the crate (``.usdc``) file version of
 the installed usd-core; the direction map is hashed by its pixels as OpenImageIO reads them back.
+
+The pinned runs are ``usdhair`` processes with one OpenBLAS kernel named (:data:`PINNED_BLAS`): the
+kernel OpenBLAS picks depends on the processor (AVX-512 Intel parts get SkylakeX, AMD ones Haswell), and
+the field solve's LU and dot products round their last bits by it, which now and then moves a float32
+value of the output by one step (one of the mouse's 224,339 root directions). Naming the kernel pins
+our code's bytes on every x86-64 machine with AVX2, whatever its maker.
 """
 
 from __future__ import annotations
@@ -22,7 +28,6 @@ import numpy as np
 import pytest
 from pxr import Sdf, UsdGeom
 
-import usd_hairfield
 from usd_hairfield import authoring
 
 from meshes import icosphere_arrays
@@ -32,12 +37,23 @@ EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "paper"
 
 PINNED_HAIR_LAYERS = {
     "kappa0_plane": "a07ff0bcda3b6c775c0ac09384fe1595f9458102d85b6ff4ef4e5df48882204a",
-    "kappa1_icosphere": "beaa47e177531f9afa969c7ab8c240f586bcb53ffcb537e93fd78b9a8b6c4e4b",
-    "kappa2_sphere": "83ee8feee62ddbf318a928c547831829a010f42f531d9793c39d889fb1b6f2c5",
-    "kappa3_mouse": "59a9f3303f2d59f9a6119429ae4ad8fc12449bb1208d1495960d640cdbe099b5",
-    "regions_maps_guides": "b47b13bb662f36230c10e0cbd8685b074742017ad9d762e098bc7a467121b81a",
+    "kappa1_icosphere": "e1d45b0235395be95a7d166598d5a3a46ce2bda51e2103b202fd7fcf27aa269e",
+    "kappa2_sphere": "06db55aaea0e374005d8e4b6ef68601cd209aabbd7048d8f7fb65696c4fcb316",
+    "kappa3_mouse": "ff78be0a612e579b5a1ea8cdc61aae2c24b46eba3781105f80f24c0928d4074d",
+    "regions_maps_guides": "15d86f61e07e47b0e770da021e283ea50140eb2a11b6510a9921e09a2ad213a1",
 }
+# Haswell's kernels need AVX2 and FMA: every x86-64 server of the last ten years, Intel or AMD.
+PINNED_BLAS = {"OPENBLAS_CORETYPE": "Haswell"}
 PINNED_DIRECTION_MAP = "2fd2fe7c25af1dc8bc849abe107aa734ae0635b38a4d69089833ed42ff7a2fa4"
+
+
+def _processed(source: Path) -> Path:
+    """The hair layer ``usdhair process`` writes for ``source``, under the pinned BLAS kernel."""
+    hair_layer = source.with_suffix(".hair.usdc")
+    subprocess.run([sys.executable, "-m", "usd_hairfield.cli", "process", str(source), "-o", str(hair_layer),
+                    "--quiet"], check=True, env={**os.environ, **PINNED_BLAS},
+                   cwd=Path(__file__).resolve().parent.parent)
+    return hair_layer
 
 
 def _layer_hash(path: Path) -> str:
@@ -48,8 +64,7 @@ def _layer_hash(path: Path) -> str:
 def test_paper_models_hair_layers_are_pinned(tmp_path, model):
     source = tmp_path / f"{model}.usda"
     shutil.copy(EXAMPLES / source.name, source)
-    result = usd_hairfield.process(source)
-    assert _layer_hash(result.hair_layer) == PINNED_HAIR_LAYERS[model]
+    assert _layer_hash(_processed(source)) == PINNED_HAIR_LAYERS[model]
 
 
 def _regions_maps_guides_asset(path: Path) -> Path:
@@ -79,10 +94,10 @@ def _regions_maps_guides_asset(path: Path) -> Path:
 def test_coat_with_maps_regions_and_guides_is_pinned(tmp_path):
     import OpenImageIO as oiio
 
-    result = usd_hairfield.process(_regions_maps_guides_asset(tmp_path / "ball.usda"))
-    layer = Sdf.Layer.FindOrOpen(str(result.hair_layer))
+    hair_layer = _processed(_regions_maps_guides_asset(tmp_path / "ball.usda"))
+    layer = Sdf.Layer.FindOrOpen(str(hair_layer))
     assert layer.GetPrimAtPath("/World/Ball_hair/field"), "the guides are part of what is pinned"
-    assert _layer_hash(result.hair_layer) == PINNED_HAIR_LAYERS["regions_maps_guides"]
+    assert _layer_hash(hair_layer) == PINNED_HAIR_LAYERS["regions_maps_guides"]
     image = oiio.ImageBuf(str(tmp_path / "textures" / "World_Ball_direction.exr"))
     pixels = np.ascontiguousarray(image.get_pixels(oiio.FLOAT), dtype=np.float32)
     assert not image.has_error and pixels.shape == (64, 64, 4)
