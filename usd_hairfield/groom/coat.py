@@ -182,17 +182,30 @@ def allocate_types(types: tuple[HairType, ...], region_id: np.ndarray, region_na
     type_id = np.full(len(region_id), -1, dtype=np.int32)
     lowered = [name.lower() for name in region_names]
     for t_index, t in enumerate(types):
-        if not t.regions:
-            continue
         allowed = [r for r, name in enumerate(lowered) if any(part in name for part in t.regions)]
+        if not allowed:
+            continue            # no hair is eligible: the permutation of none would draw nothing
         eligible = np.flatnonzero(np.isin(region_id, allowed) & (type_id < 0))
         take = int(round(t.fraction * len(eligible)))
-        type_id[rng.permutation(eligible)[:take]] = t_index
-    free = np.flatnonzero(type_id < 0)
+        type_id[permuted(rng, eligible)[:take]] = t_index
     share = np.array([0.0 if t.regions else t.fraction for t in types])
-    labels = np.repeat(np.arange(len(types), dtype=np.int32), allocate(len(free), share))
-    type_id[free] = rng.permutation(labels)
+    label = np.arange(len(types), dtype=np.min_scalar_type(len(types)))
+    if not (type_id >= 0).any():
+        # Every hair is free: the labels' permutation is the answer, without a gather and a scatter.
+        return permuted(rng, np.repeat(label, allocate(len(type_id), share))).astype(np.int32)
+    free = np.flatnonzero(type_id < 0)
+    type_id[free] = permuted(rng, np.repeat(label, allocate(len(free), share)))
     return type_id
+
+
+def permuted(rng: np.random.Generator, values: np.ndarray) -> np.ndarray:
+    """``rng.permutation(values)`` of non-negative integers, in the narrowest unsigned type that holds
+    them. A generator's shuffle draws the same numbers for every array of one length, whatever its
+    type, so the order is the same; its random swaps move fewer bytes (ten million type labels as
+    bytes take about half the time of int32 ones)."""
+    if not len(values):
+        return values
+    return rng.permutation(values.astype(np.min_scalar_type(int(values.max())), copy=False))
 
 
 def grow_chunk(mesh: TriMesh, field: FieldSampler | None, plan: CoatPlan, start: int, stop: int,

@@ -104,21 +104,25 @@ def pairs_within_triangles(planes: TrianglePlanes, tri: np.ndarray, bary: np.nda
     first_strip = np.cumsum(strips) - strips
     low_u = np.minimum(0.0, planes.c_u)
     span = np.maximum(planes.length, planes.c_u) - low_u
-    reach, length = largest[tri], span[tri]
-    u = bary[:, 1] * planes.length[tri] + bary[:, 2] * planes.c_u[tri] - low_u[tri]
-    strip = first_strip[tri] + np.minimum((bary[:, 2] * planes.c_v[tri] / reach).astype(np.int64),
-                                          strips[tri] - 1)
-    last_strip = (first_strip + strips - 1)[tri]
+    u = bary[:, 1] * np.take(planes.length, tri) + bary[:, 2] * np.take(planes.c_u, tri) - np.take(low_u, tri)
+    v = bary[:, 2] * np.take(planes.c_v, tri)
+    strip = np.take(first_strip, tri) + np.minimum((v / np.take(largest, tri)).astype(np.int64),
+                                                   np.take(strips - 1, tri))
     # Along a strip the key rises from its number by at most a half: strip first, then u.
-    key = strip + 0.5 * u / np.maximum(length, 1e-300)
+    key = strip + 0.5 * u / np.maximum(np.take(span, tri), 1e-300)
     order = np.argsort(key)
-    v = bary[:, 2] * planes.c_v[tri]
-    key, strip, u, v, reach, length, last_strip, radius = (
-        a[order] for a in (key, strip, u, v, reach, length, last_strip, radius))
+    # In that order: the candidates' own values gathered, their triangles' looked up (small tables).
+    key, strip, u, v, tri = (np.take(a, order) for a in (key, strip, u, v, tri))
+    reach = np.take(largest, tri)
     n = len(key)
     parts_i, parts_j = [], []
-    # The same strip: the following candidates while they are less than a radius further along.
-    i, ahead = np.arange(n - 1), 1
+    # The same strip: the following candidates while they are less than a radius further along (the
+    # first step on whole slices).
+    i = np.flatnonzero((strip[1:] == strip[:-1]) & (u[1:] - u[:-1] < reach[:-1]))
+    parts_i.append(i)
+    parts_j.append(i + 1)
+    ahead = 2
+    i = i[i + ahead < n]
     while len(i):
         j = i + ahead
         near = (strip[j] == strip[i]) & (u[j] - u[i] < reach[i])
@@ -128,23 +132,23 @@ def pairs_within_triangles(planes: TrianglePlanes, tri: np.ndarray, bary: np.nda
         ahead += 1
         i = i[i + ahead < n]
     # The next strip of the same triangle: from the first candidate a radius behind, while less
-    # than a radius ahead.
-    i = np.flatnonzero(strip < last_strip)
-    above = strip[i] + 1
-    j = np.searchsorted(key, above + 0.5 * np.maximum(u[i] - reach[i], 0.0) / np.maximum(length[i], 1e-300))
+    # than a radius ahead. One more entry past the end, in no strip, ends every walk that gets there.
+    i = np.flatnonzero(strip < np.take(first_strip + strips - 1, tri))
+    above, limit = strip[i] + 1, u[i] + reach[i]
+    j = np.searchsorted(key, above + 0.5 * np.maximum(u[i] - reach[i], 0.0)
+                        / np.maximum(np.take(span, tri[i]), 1e-300))
+    strip_past, u_past = np.append(strip, -1), np.append(u, np.inf)
     while len(i):
-        inside = j < n
-        i, j, above = i[inside], j[inside], above[inside]
-        jj = np.minimum(j, n - 1)
-        near = (strip[jj] == above) & (u[jj] < u[i] + reach[i])
-        i, j, above = i[near], j[near], above[near]
+        near = (np.take(strip_past, j) == above) & (np.take(u_past, j) < limit)
+        i, j, above, limit = i[near], j[near], above[near], limit[near]
         parts_i.append(i)
         parts_j.append(j)
         j = j + 1
     i, j = np.concatenate(parts_i), np.concatenate(parts_j)
     du, dv = u[i] - u[j], v[i] - v[j]
+    i, j = order[i], order[j]
     close = du * du + dv * dv < (0.5 * (radius[i] + radius[j])) ** 2
-    return order[i[close]], order[j[close]]
+    return i[close], j[close]
 
 
 def near_edges(mesh: TriMesh, planes: TrianglePlanes, tri: np.ndarray, bary: np.ndarray,
