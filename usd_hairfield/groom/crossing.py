@@ -228,11 +228,13 @@ def crossing_hairs(faces: RisingFaces, xyz: np.ndarray, tri: np.ndarray) -> tupl
     lowest = np.full(k, np.inf, dtype=np.float32)
     for j in range(1, xyz.shape[1]):
         np.minimum(lowest, ((xyz[:, j] - xyz[:, 0]) * n32).sum(axis=0), out=lowest)
+    # Every hair's box (float32, exact: a min and a max round nothing).
+    low, high = xyz.min(axis=1), xyz.max(axis=1)                      # (3, k)
     # Within FLAT of the plane counts as on it, and so does a float32 rounding of the coordinates
-    # and of the points' offsets from the root.
-    reach = np.abs(xyz[:, -1] - xyz[:, 0]).max(axis=0)
-    for j in range(1, xyz.shape[1] - 1):
-        np.maximum(reach, np.abs(xyz[:, j] - xyz[:, 0]).max(axis=0), out=reach)
+    # and of the points' offsets from the root. The farthest offset from the root along an axis is
+    # to the box's side (rounding is monotonic and odd: the same float32 as the points' own).
+    root = xyz[:, 0]
+    reach = np.maximum(high - root, root - low).max(axis=0)
     slack = FLAT * np.take(faces.size, tri) + 1e-6 * (np.abs(xyz[:, 0]).max(axis=0) + 3.0 * reach)
     dips = lowest <= (slack - own).astype(np.float32)
     candidates = np.flatnonzero(~dips & (faces.listed(tri) > 0))
@@ -249,8 +251,8 @@ def crossing_hairs(faces: RisingFaces, xyz: np.ndarray, tri: np.ndarray) -> tupl
     slot = run_start[:, None] + np.arange(RUN)
     valid = slot < tri_end[run_tri][:, None]
     np.minimum(slot, tri_end[run_tri][:, None] - 1, out=slot)
-    points = np.take(xyz, order[slot], axis=2)                       # (3, n, runs, RUN)
-    hairs = _boxes(points.min(axis=1), points.max(axis=1))            # (12, runs, RUN)
+    box = np.take(np.concatenate([low, high]), order[slot], axis=1)   # (6, runs, RUN)
+    hairs = _boxes(box[0:3], box[3:6])                                # (12, runs, RUN)
     runs = _boxes(hairs[0:3].min(axis=2), hairs[3:6].max(axis=2))     # (12, runs)
     first_run = np.flatnonzero(np.r_[True, run_tri[1:] != run_tri[:-1]])
     groups = _boxes(np.minimum.reduceat(runs[0:3], first_run, axis=1),
