@@ -229,3 +229,29 @@ def test_ctrl_c_in_a_large_run_leaves_no_file(tmp_path):
     assert child.returncode == 130
     assert "interrupted" in err and "Traceback" not in err
     assert files(tmp_path) == ["ball.usda"]
+
+
+def test_the_command_names_one_blas_kernel_on_x86_64_with_avx2_unless_the_user_did():
+    from usd_hairfield.cli import blas_kernel_environment
+
+    avx2 = frozenset({"sse4_2", "avx", "avx2", "fma", "avx512f"})
+    assert blas_kernel_environment({}, "x86_64", avx2) == {"OPENBLAS_CORETYPE": "Haswell"}
+    assert blas_kernel_environment({}, "AMD64", avx2) == {"OPENBLAS_CORETYPE": "Haswell"}
+    assert blas_kernel_environment({"OPENBLAS_CORETYPE": "Zen"}, "x86_64", avx2) == {}
+    assert blas_kernel_environment({}, "x86_64", frozenset({"sse4_2", "avx"})) == {}    # no AVX2: its own pick
+    assert blas_kernel_environment({}, "aarch64", avx2) == {}
+
+
+def test_the_kernel_named_is_the_one_openblas_loads(tmp_path):
+    """In a fresh interpreter the command's choice is made before numpy loads, so OpenBLAS runs it."""
+    code = ("import platform; from usd_hairfield import cli; cli._name_blas_kernel()\n"
+            "import numpy, threadpoolctl\n"
+            "named = cli.blas_kernel_environment({}, platform.machine(), cli._cpu_flags())\n"
+            "loaded = [p['architecture'] for p in threadpoolctl.threadpool_info() if p['internal_api'] == 'openblas']\n"
+            "print(named.get('OPENBLAS_CORETYPE', ''), *loaded)")
+    env = {key: value for key, value in os.environ.items() if key != "OPENBLAS_CORETYPE"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
+    named, *loaded = out.split()
+    if not named:
+        pytest.skip("not x86-64 with AVX2: OpenBLAS keeps its own pick")
+    assert loaded and set(loaded) == {named}

@@ -8,11 +8,10 @@ The hash is of the hair layer's full text (``Sdf.Layer.ExportToString``: every p
 and metadata, floats at full precision), so it does not depend on the crate (``.usdc``) file version of
 the installed usd-core; the direction map is hashed by its pixels as OpenImageIO reads them back.
 
-The pinned runs are ``usdhair`` processes with one OpenBLAS kernel named (:data:`PINNED_BLAS`): the
-kernel OpenBLAS picks depends on the processor (AVX-512 Intel parts get SkylakeX, AMD ones Haswell), and
-the field solve's LU and dot products round their last bits by it, which now and then moves a float32
-value of the output by one step (one of the mouse's 224,339 root directions). Naming the kernel pins
-our code's bytes on every x86-64 machine with AVX2, whatever its maker.
+The pinned runs are ``usdhair`` processes: the command names one OpenBLAS kernel before numpy loads
+(``usd_hairfield.cli.blas_kernel_environment``), where OpenBLAS alone would pick one by the processor
+(AVX-512 Intel parts SkylakeX, AMD ones Haswell) and the field solve's last bits would follow it. So
+the pins hold on every x86-64 machine with AVX2, whatever its maker.
 """
 
 from __future__ import annotations
@@ -42,17 +41,17 @@ PINNED_HAIR_LAYERS = {
     "kappa3_mouse": "ff78be0a612e579b5a1ea8cdc61aae2c24b46eba3781105f80f24c0928d4074d",
     "regions_maps_guides": "15d86f61e07e47b0e770da021e283ea50140eb2a11b6510a9921e09a2ad213a1",
 }
-# Haswell's kernels need AVX2 and FMA: every x86-64 server of the last ten years, Intel or AMD.
-PINNED_BLAS = {"OPENBLAS_CORETYPE": "Haswell"}
+#: kappa1_icosphere's hair layer under OpenBLAS's SkylakeX kernel, which a user may still name.
+SKYLAKEX_ICOSPHERE = "beaa47e177531f9afa969c7ab8c240f586bcb53ffcb537e93fd78b9a8b6c4e4b"
 PINNED_DIRECTION_MAP = "2fd2fe7c25af1dc8bc849abe107aa734ae0635b38a4d69089833ed42ff7a2fa4"
 
 
-def _processed(source: Path) -> Path:
-    """The hair layer ``usdhair process`` writes for ``source``, under the pinned BLAS kernel."""
+def _processed(source: Path, **kernel: str) -> Path:
+    """The hair layer ``usdhair process`` writes for ``source``; ``OPENBLAS_CORETYPE`` only if given."""
     hair_layer = source.with_suffix(".hair.usdc")
+    env = {key: value for key, value in os.environ.items() if key != "OPENBLAS_CORETYPE"}
     subprocess.run([sys.executable, "-m", "usd_hairfield.cli", "process", str(source), "-o", str(hair_layer),
-                    "--quiet"], check=True, env={**os.environ, **PINNED_BLAS},
-                   cwd=Path(__file__).resolve().parent.parent)
+                    "--quiet"], check=True, env={**env, **kernel}, cwd=Path(__file__).resolve().parent.parent)
     return hair_layer
 
 
@@ -117,3 +116,23 @@ def test_the_bytes_do_not_depend_on_the_machines_thread_count(tmp_path):
                         "--quiet"], check=True, env=env, cwd=Path(__file__).resolve().parent.parent)
         written.append(out.read_bytes())
     assert written[0] == written[1]
+
+
+def _cpu_flags() -> set:
+    try:
+        return {flag for line in Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("flags")
+                for flag in line.partition(":")[2].split()}
+    except OSError:
+        return set()
+
+
+@pytest.mark.skipif(not {"avx512f", "avx512bw", "avx512dq", "avx512vl"} <= _cpu_flags(),
+                    reason="OpenBLAS's SkylakeX kernel needs AVX-512")
+def test_a_kernel_the_user_names_stands_and_is_why_the_command_names_one(tmp_path):
+    """Under SkylakeX (what OpenBLAS picks by itself on AVX-512 Intel parts) the icosphere's bytes
+    differ from the pinned ones: the command's own choice is what makes the pins hold everywhere,
+    and a kernel named in the environment is used as named."""
+    source = tmp_path / "kappa1_icosphere.usda"
+    shutil.copy(EXAMPLES / source.name, source)
+    assert _layer_hash(_processed(source, OPENBLAS_CORETYPE="SkylakeX")) == SKYLAKEX_ICOSPHERE
+    assert SKYLAKEX_ICOSPHERE != PINNED_HAIR_LAYERS["kappa1_icosphere"]

@@ -20,6 +20,9 @@ from usd_hairfield import __version__
 
 EXIT_OK, EXIT_INVALID, EXIT_USAGE = 0, 1, 2
 
+#: The OpenBLAS kernel the command names before numpy loads, and what the processor needs for it.
+BLAS_KERNEL, BLAS_KERNEL_NEEDS = "Haswell", frozenset({"avx2", "fma"})
+
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="usdhair", description=__doc__,
@@ -111,7 +114,44 @@ def _size(text: str):
     return width, height
 
 
+def blas_kernel_environment(environ, machine: str, cpu_flags: frozenset) -> dict:
+    """The variables that give the command one OpenBLAS kernel on every x86-64 processor.
+
+    OpenBLAS (numpy's and scipy's BLAS) picks its kernels by the processor as it loads: AVX-512 Intel
+    parts get SkylakeX, AMD ones Haswell. The field solve's LU and dot products round their last bits
+    by the kernel, and now and then a float32 value of the output moves by one step (one of the
+    mouse's 224,339 root directions), so a farm of mixed processors would write different bytes.
+    ``{"OPENBLAS_CORETYPE": BLAS_KERNEL}`` on x86-64 with AVX2 and FMA (every such server of the last
+    ten years), unless ``environ`` names a kernel already (the user's choice stands); else nothing.
+    """
+    if "OPENBLAS_CORETYPE" in environ or machine.lower() not in ("x86_64", "amd64"):
+        return {}
+    return {"OPENBLAS_CORETYPE": BLAS_KERNEL} if BLAS_KERNEL_NEEDS <= cpu_flags else {}
+
+
+def _cpu_flags() -> frozenset:
+    """The first processor's flags (Linux's ``/proc/cpuinfo``); none where it cannot be read."""
+    try:
+        with open("/proc/cpuinfo") as info:
+            for line in info:
+                if line.startswith("flags"):
+                    return frozenset(line.partition(":")[2].split())
+    except OSError:
+        pass
+    return frozenset()
+
+
+def _name_blas_kernel() -> None:
+    """Name the kernel (:func:`blas_kernel_environment`) while it can still take effect: before
+    numpy is loaded. ``--jobs`` workers inherit it; a process that loaded numpy before keeps its own."""
+    if "numpy" not in sys.modules:
+        import platform
+
+        os.environ.update(blas_kernel_environment(os.environ, platform.machine(), _cpu_flags()))
+
+
 def main(argv: list[str] | None = None) -> int:
+    _name_blas_kernel()
     parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "jobs", 0) < 0:
