@@ -28,6 +28,7 @@ import pytest
 from pxr import Sdf, UsdGeom
 
 from usd_hairfield import authoring
+from usd_hairfield.cli import _cpu_flags
 
 from meshes import icosphere_arrays
 from usd_scenes import define_mesh, new_stage
@@ -116,14 +117,6 @@ def test_the_bytes_do_not_depend_on_the_machines_thread_count(tmp_path):
                         "--quiet"], check=True, env=env, cwd=Path(__file__).resolve().parent.parent)
         written.append(out.read_bytes())
     assert written[0] == written[1]
-
-
-def _cpu_flags() -> set:
-    try:
-        return {flag for line in Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("flags")
-                for flag in line.partition(":")[2].split()}
-    except OSError:
-        return set()
 
 
 @pytest.mark.skipif(not {"avx512f", "avx512bw", "avx512dq", "avx512vl"} <= _cpu_flags(),
