@@ -236,7 +236,6 @@ def test_the_command_names_one_blas_kernel_on_x86_64_with_avx2_unless_the_user_d
 
     avx2 = frozenset({"sse4_2", "avx", "avx2", "fma", "avx512f"})
     assert blas_kernel_environment({}, "x86_64", avx2) == {"OPENBLAS_CORETYPE": "Haswell"}
-    assert blas_kernel_environment({}, "AMD64", avx2) == {"OPENBLAS_CORETYPE": "Haswell"}
     assert blas_kernel_environment({"OPENBLAS_CORETYPE": "Zen"}, "x86_64", avx2) == {}
     assert blas_kernel_environment({}, "x86_64", frozenset({"sse4_2", "avx"})) == {}    # no AVX2: its own pick
     assert blas_kernel_environment({}, "aarch64", avx2) == {}
@@ -250,8 +249,9 @@ def test_the_kernel_named_is_the_one_openblas_loads(tmp_path):
             "loaded = [p['architecture'] for p in threadpoolctl.threadpool_info() if p['internal_api'] == 'openblas']\n"
             "print(named.get('OPENBLAS_CORETYPE', ''), *loaded)")
     env = {key: value for key, value in os.environ.items() if key != "OPENBLAS_CORETYPE"}
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True,
+                         cwd=Path(__file__).resolve().parent.parent).stdout
     named, *loaded = out.split()
-    if not named:
-        pytest.skip("not x86-64 with AVX2: OpenBLAS keeps its own pick")
-    assert loaded and set(loaded) == {named}
+    if not named or not loaded:
+        pytest.skip("not x86-64 Linux with AVX2, or numpy's BLAS is not OpenBLAS: nothing is named")
+    assert set(loaded) == {named}

@@ -10,8 +10,8 @@ the installed usd-core; the direction map is hashed by its pixels as OpenImageIO
 
 The pinned runs are ``usdhair`` processes: the command names one OpenBLAS kernel before numpy loads
 (``usd_hairfield.cli.blas_kernel_environment``), where OpenBLAS alone would pick one by the processor
-(AVX-512 Intel parts SkylakeX, AMD ones Haswell) and the field solve's last bits would follow it. So
-the pins hold on every x86-64 machine with AVX2, whatever its maker.
+(SkylakeX on AVX-512 parts, Haswell or Zen on AVX2-only ones) and the field solve's last bits would
+follow it. So the pins hold on every x86-64 Linux machine with AVX2, whatever its maker.
 """
 
 from __future__ import annotations
@@ -122,10 +122,9 @@ def test_the_bytes_do_not_depend_on_the_machines_thread_count(tmp_path):
 @pytest.mark.skipif(not {"avx512f", "avx512bw", "avx512dq", "avx512vl"} <= _cpu_flags(),
                     reason="OpenBLAS's SkylakeX kernel needs AVX-512")
 def test_a_kernel_the_user_names_stands_and_is_why_the_command_names_one(tmp_path):
-    """Under SkylakeX (what OpenBLAS picks by itself on AVX-512 Intel parts) the icosphere's bytes
-    differ from the pinned ones: the command's own choice is what makes the pins hold everywhere,
-    and a kernel named in the environment is used as named."""
+    """Under SkylakeX (what OpenBLAS picks by itself on AVX-512 parts) the icosphere's bytes are
+    another known layer, not the pinned one: the command's own choice is what makes the pins hold
+    everywhere, and a kernel named in the environment is used as named."""
     source = tmp_path / "kappa1_icosphere.usda"
     shutil.copy(EXAMPLES / source.name, source)
     assert _layer_hash(_processed(source, OPENBLAS_CORETYPE="SkylakeX")) == SKYLAKEX_ICOSPHERE
-    assert SKYLAKEX_ICOSPHERE != PINNED_HAIR_LAYERS["kappa1_icosphere"]

@@ -115,16 +115,17 @@ def _size(text: str):
 
 
 def blas_kernel_environment(environ, machine: str, cpu_flags: frozenset) -> dict:
-    """The variables that give the command one OpenBLAS kernel on every x86-64 processor.
+    """The variables that give the command one OpenBLAS kernel on every x86-64 Linux processor.
 
-    OpenBLAS (numpy's and scipy's BLAS) picks its kernels by the processor as it loads: AVX-512 Intel
-    parts get SkylakeX, AMD ones Haswell. The field solve's LU and dot products round their last bits
-    by the kernel, and now and then a float32 value of the output moves by one step (one of the
-    mouse's 224,339 root directions), so a farm of mixed processors would write different bytes.
-    ``{"OPENBLAS_CORETYPE": BLAS_KERNEL}`` on x86-64 with AVX2 and FMA (every such server of the last
-    ten years), unless ``environ`` names a kernel already (the user's choice stands); else nothing.
+    OpenBLAS (numpy's and scipy's BLAS) picks its kernels by the processor as it loads: SkylakeX on
+    AVX-512 parts (Intel's and AMD's), Haswell or Zen on those with AVX2 only. The field solve's LU
+    and dot products round their last bits by the kernel, and now and then a float32 value of the
+    output moves by one step (one of the mouse's 224,339 root directions), so a farm of mixed
+    processors would write different bytes. ``{"OPENBLAS_CORETYPE": BLAS_KERNEL}`` on x86-64 whose
+    flags (``cpu_flags``: Linux's, empty elsewhere) have AVX2 and FMA, every such server of the last
+    ten years, unless ``environ`` names a kernel already (that choice stands); else nothing.
     """
-    if "OPENBLAS_CORETYPE" in environ or machine.lower() not in ("x86_64", "amd64"):
+    if "OPENBLAS_CORETYPE" in environ or machine.lower() != "x86_64":
         return {}
     return {"OPENBLAS_CORETYPE": BLAS_KERNEL} if BLAS_KERNEL_NEEDS <= cpu_flags else {}
 
@@ -132,7 +133,7 @@ def blas_kernel_environment(environ, machine: str, cpu_flags: frozenset) -> dict
 def _cpu_flags() -> frozenset:
     """The first processor's flags (Linux's ``/proc/cpuinfo``); none where it cannot be read."""
     try:
-        with open("/proc/cpuinfo") as info:
+        with open("/proc/cpuinfo", errors="replace") as info:
             for line in info:
                 if line.startswith("flags"):
                     return frozenset(line.partition(":")[2].split())

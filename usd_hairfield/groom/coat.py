@@ -191,8 +191,9 @@ def allocate_types(types: tuple[HairType, ...], region_id: np.ndarray, region_na
     share = np.array([0.0 if t.regions else t.fraction for t in types])
     label = np.arange(len(types), dtype=np.min_scalar_type(len(types)))
     if not (type_id >= 0).any():
-        # Every hair is free: the labels' permutation is the answer, without a gather and a scatter.
-        return permuted(rng, np.repeat(label, allocate(len(type_id), share))).astype(np.int32)
+        # Every hair is free: the labels' permutation fills the array, without a gather and a scatter.
+        type_id[:] = permuted(rng, np.repeat(label, allocate(len(type_id), share)))
+        return type_id
     free = np.flatnonzero(type_id < 0)
     type_id[free] = permuted(rng, np.repeat(label, allocate(len(free), share)))
     return type_id
