@@ -47,12 +47,13 @@ SKYLAKEX_ICOSPHERE = "beaa47e177531f9afa969c7ab8c240f586bcb53ffcb537e93fd78b9a8b
 PINNED_DIRECTION_MAP = "2fd2fe7c25af1dc8bc849abe107aa734ae0635b38a4d69089833ed42ff7a2fa4"
 
 
-def _processed(source: Path, **kernel: str) -> Path:
-    """The hair layer ``usdhair process`` writes for ``source``; ``OPENBLAS_CORETYPE`` only if given."""
-    hair_layer = source.with_suffix(".hair.usdc")
+def _processed(source: Path, hair_layer: Path | None = None, **variables: str) -> Path:
+    """The hair layer ``usdhair process`` writes for ``source`` (beside it unless ``hair_layer``), with
+    these environment ``variables`` added; ``OPENBLAS_CORETYPE`` only if given there."""
+    hair_layer = hair_layer or source.with_suffix(".hair.usdc")
     env = {key: value for key, value in os.environ.items() if key != "OPENBLAS_CORETYPE"}
     subprocess.run([sys.executable, "-m", "usd_hairfield.cli", "process", str(source), "-o", str(hair_layer),
-                    "--quiet"], check=True, env={**env, **kernel}, cwd=Path(__file__).resolve().parent.parent)
+                    "--quiet"], check=True, env={**env, **variables}, cwd=Path(__file__).resolve().parent.parent)
     return hair_layer
 
 
@@ -109,13 +110,8 @@ def test_the_bytes_do_not_depend_on_the_machines_thread_count(tmp_path):
     must not change the order of any sum the field solve makes."""
     source = tmp_path / "kappa2_sphere.usda"
     shutil.copy(EXAMPLES / source.name, source)
-    written = []
-    for threads in ("1", "3"):
-        out = tmp_path / threads / "sphere.hair.usdc"
-        env = {**os.environ, "OPENBLAS_NUM_THREADS": threads, "OMP_NUM_THREADS": threads}
-        subprocess.run([sys.executable, "-m", "usd_hairfield.cli", "process", str(source), "-o", str(out),
-                        "--quiet"], check=True, env=env, cwd=Path(__file__).resolve().parent.parent)
-        written.append(out.read_bytes())
+    written = [_processed(source, tmp_path / threads / "sphere.hair.usdc", OPENBLAS_NUM_THREADS=threads,
+                          OMP_NUM_THREADS=threads).read_bytes() for threads in ("1", "3")]
     assert written[0] == written[1]
 
 

@@ -189,11 +189,8 @@ def allocate_types(types: tuple[HairType, ...], region_id: np.ndarray, region_na
         take = int(round(t.fraction * len(eligible)))
         type_id[permuted(rng, eligible)[:take]] = t_index
     share = np.array([0.0 if t.regions else t.fraction for t in types])
+    # The labels narrow from the start: their repeat is as many bytes as the hairs, not eight times.
     label = np.arange(len(types), dtype=np.min_scalar_type(len(types)))
-    if not (type_id >= 0).any():
-        # Every hair is free: the labels' permutation fills the array, without a gather and a scatter.
-        type_id[:] = permuted(rng, np.repeat(label, allocate(len(type_id), share)))
-        return type_id
     free = np.flatnonzero(type_id < 0)
     type_id[free] = permuted(rng, np.repeat(label, allocate(len(free), share)))
     return type_id
