@@ -1,5 +1,10 @@
 """Hair on UsdSkel rigs (SPEC §10), checked with USD's own skinning: UsdSkel.BakeSkinning."""
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 from pxr import Usd, UsdGeom, UsdSkel
@@ -9,7 +14,7 @@ from usd_hairfield.errors import ConstraintError
 from usd_hairfield.mesh.geometry import normalize_rows
 from usd_hairfield.mesh.read import read_mesh_input
 from usd_hairfield.mesh.frames import skin_frames
-from usd_scenes import read_curves
+from usd_scenes import read_curves, sphere_asset
 from skel_rig import ELBOW_X, arm_rig, baked_stage, root_triangles
 
 FRAMES = 4
@@ -225,3 +230,20 @@ def test_an_inbetween_with_the_wrong_number_of_offsets_is_an_error_naming_the_me
         usd_hairfield.process(source)
     assert "/Arm/Geo/Skin" in str(error.value)
     assert not (tmp_path / "arm.hair.usdc").exists()
+
+
+def test_only_a_rigged_mesh_loads_usd_skel(tmp_path):
+    """A static coat's run never loads UsdSkel (its start-up is part of every run's time); the rigged
+    arm's does, and binds its hair (the tests above)."""
+    code = ("import sys, usd_hairfield; usd_hairfield.process(sys.argv[1], sys.argv[2]); "
+            "print('pxr.UsdSkel' in sys.modules)")
+    root = Path(__file__).resolve().parents[1]
+
+    def loads_usd_skel(source):
+        done = subprocess.run([sys.executable, "-c", code, str(source), str(tmp_path / f"{source.stem}.hair.usdc")],
+                              capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(root)}, timeout=300)
+        assert done.returncode == 0, done.stderr[-2000:]
+        return done.stdout.split()[-1] == "True"
+
+    assert not loads_usd_skel(sphere_asset(tmp_path / "ball.usda", count=300))
+    assert loads_usd_skel(arm_rig(tmp_path / "arm.usda", frames=2))

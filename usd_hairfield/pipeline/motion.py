@@ -27,11 +27,9 @@ from ..errors import InputError
 from ..io import clips
 from ..io import curves as curve_io
 from ..io.layers import check_writable
-from ..io.skel_hair import bind_curves
 from ..mesh.frames import SkinBoundCurves, follow_skin, skin_frames
 from ..mesh.geometry import vertex_normals
 from ..mesh.read import read_points
-from ..mesh.skel import joint_time_samples, read_skin_binding, skinned_points, skinning_query
 
 log = logging.getLogger("usd_hairfield")
 
@@ -92,12 +90,14 @@ class Motion:
         """
         for job in jobs:
             prim = self.stage.GetPrimAtPath(job.prim_path)
-            binding = read_skin_binding(prim)
+            binding = _skin_binding(prim)
             for message in binding.warnings if binding else ():
                 log.warning(message)
             if binding is not None and not self.bake_skinning:
                 self._bindings[job.prim_path] = binding
             elif binding is not None:
+                from ..mesh.skel import joint_time_samples, skinning_query
+
                 found = skinning_query(prim)
                 times = joint_time_samples(found) or self._stage_frames()
                 self._clipped[job.prim_path] = _ClippedMesh(job.prim_path, job.source.mesh, times, found)
@@ -135,6 +135,8 @@ class Motion:
         """Bind, clip or pose one curves prim just defined for ``coat`` on the mesh ``source``."""
         path = source.prim_path
         if path in self._bindings:
+            from ..io.skel_hair import bind_curves
+
             bind_curves(curves, coat, source.mesh, self._bindings[path])
         elif path in self._clipped:
             self._clipped[path].curves.append((str(curves.GetPath()), coat.points, coat.curve_vertex_counts,
@@ -175,8 +177,28 @@ class Motion:
     def _posed_points(self, mesh: _ClippedMesh, frame: float) -> np.ndarray:
         prim = self.stage.GetPrimAtPath(mesh.prim_path)
         if mesh.skin is not None:
+            from ..mesh.skel import skinned_points
+
             return skinned_points(prim, mesh.skin, frame)
         return read_points(prim, Usd.TimeCode(frame))
+
+
+def _skin_binding(prim: Usd.Prim):
+    """``mesh.skel.read_skin_binding`` of a mesh that authors any of UsdSkel's binding (joint
+    influences, or ``skel:skeleton`` on it or an ancestor: what UsdSkel inherits a skeleton from);
+    None at once for any other, without loading UsdSkel (a static coat's run needs none of it)."""
+    influences = prim.GetAttribute("primvars:skel:jointIndices")
+    bound = influences and influences.HasAuthoredValue()
+    ancestor = prim
+    while not bound and ancestor and not ancestor.IsPseudoRoot():
+        skeleton = ancestor.GetRelationship("skel:skeleton")
+        bound = bool(skeleton and skeleton.GetTargets())
+        ancestor = ancestor.GetParent()
+    if not bound:
+        return None
+    from ..mesh.skel import read_skin_binding
+
+    return read_skin_binding(prim)
 
 
 def _rest_pose(mesh: _ClippedMesh):
