@@ -249,7 +249,9 @@ def bench_scale(report, args, work: Path) -> None:
                 f"peak {peaks['usdhair'] / max(peaks['floor'], 1):.2f} (target ≤ 1.25)  ")
     report.line("Stages of one more run (s): " + ", ".join(f"{k} {stages[k]:.1f}" for k in
                                                         ("import", "read", "field", "plan", "grow", "write",
-                                                         "save", "total")))
+                                                         "save", "total")) + "  ")
+    report.line("CPU seconds of all threads (page faults): " + ", ".join(
+        f"{k} {stages['cpu'][k]:.1f} ({stages['faults'][k]:,})" for k in ("plan", "grow", "write", "save")))
 
 
 def bench_jobs(report, args, work: Path) -> None:

@@ -1,7 +1,9 @@
 """Per-stage wall times of one ``usd_hairfield.process`` run, as a whole process.
 
 Run from the repository root: ``python benchmarks/stages.py FILE [HAIR_LAYER]``. Prints one JSON line
-``{"import": s, "read": s, "field": s, "plan": s, "grow": s, "write": s, "save": s, "total": s}``.
+``{"import": s, "read": s, "field": s, "plan": s, "grow": s, "write": s, "save": s, "total": s,
+"cpu": {stage: s}, "faults": {stage: n}}``: wall seconds per stage, then the CPU seconds of all the
+process's threads and the minor page faults (fresh memory touched) during each stage.
 
 The stages are timed by wrapping the very functions ``usd_hairfield.process`` calls, so the numbers are
 those of the real pipeline, not of a copy of it.
@@ -10,6 +12,7 @@ those of the real pipeline, not of a copy of it.
 from __future__ import annotations
 
 import json
+import resource
 import sys
 import time
 from collections import defaultdict
@@ -22,15 +25,23 @@ from usd_hairfield.io import hair_prim, layers  # noqa: E402
 from usd_hairfield.pipeline import jobs, parallel, process, process_file  # noqa: E402
 
 TIMES: dict = defaultdict(float)
+CPU: dict = defaultdict(float)
+FAULTS: dict = defaultdict(int)
+
+
+def _faults() -> int:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt
 
 
 def _timed(stage: str, function):
     def wrapper(*args, **kwargs):
-        begin = time.perf_counter()
+        begin, cpu, faults = time.perf_counter(), time.process_time(), _faults()
         try:
             return function(*args, **kwargs)
         finally:
             TIMES[stage] += time.perf_counter() - begin
+            CPU[stage] += time.process_time() - cpu
+            FAULTS[stage] += _faults() - faults
     return wrapper
 
 
@@ -44,10 +55,10 @@ def main(argv: list[str]) -> int:
     process(argv[0], argv[1] if len(argv) > 1 else None)
     end = time.perf_counter()
     # define_curves authors into the in-memory layer; the points of static coats are part of it.
-    result = {"import": imported - START, **{k: TIMES[k] for k in
-                                             ("read", "field", "plan", "grow", "write", "save")},
-              "total": end - START}
-    print(json.dumps({k: round(v, 4) for k, v in result.items()}))
+    stages = ("read", "field", "plan", "grow", "write", "save")
+    result = {"import": imported - START, **{k: TIMES[k] for k in stages}, "total": end - START}
+    print(json.dumps({**{k: round(v, 4) for k, v in result.items()},
+                      "cpu": {k: round(CPU[k], 3) for k in stages}, "faults": {k: FAULTS[k] for k in stages}}))
     return 0
 
 
