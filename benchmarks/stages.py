@@ -1,4 +1,4 @@
-"""Per-stage wall times of one ``usd_hairfield.process`` run, as a whole process.
+"""Per-stage wall times, CPU seconds and page faults of one ``usd_hairfield.process`` run, as a whole process.
 
 Run from the repository root: ``python benchmarks/stages.py FILE [HAIR_LAYER]``. Prints one JSON line
 ``{"import": s, "read": s, "field": s, "plan": s, "grow": s, "write": s, "save": s, "total": s,
