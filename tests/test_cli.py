@@ -241,17 +241,22 @@ def test_the_command_names_one_blas_kernel_on_x86_64_with_avx2_unless_the_user_d
     assert blas_kernel_environment({}, "aarch64", avx2) == {}
 
 
-def test_the_kernel_named_is_the_one_openblas_loads(tmp_path):
-    """In a fresh interpreter the command's choice is made before numpy loads, so OpenBLAS runs it."""
-    code = ("import platform; from usd_hairfield import cli; cli._name_blas_kernel()\n"
-            "import numpy, threadpoolctl\n"
-            "named = cli.blas_kernel_environment({}, platform.machine(), cli._cpu_flags())\n"
-            "loaded = [p['architecture'] for p in threadpoolctl.threadpool_info() if p['internal_api'] == 'openblas']\n"
-            "print(named.get('OPENBLAS_CORETYPE', ''), *loaded)")
+def test_version_names_what_the_bytes_depend_on_and_the_kernel_named_is_the_one_openblas_loads():
+    """``usdhair --version`` (a fresh process, started as the command is) says, after the version, USD,
+    numpy, scipy and every OpenBLAS loaded with its kernel; the command's choice is made before numpy
+    loads, so OpenBLAS runs the kernel named."""
+    import platform
+
+    from usd_hairfield.cli import _cpu_flags, blas_kernel_environment
+
     env = {key: value for key, value in os.environ.items() if key != "OPENBLAS_CORETYPE"}
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True,
-                         cwd=Path(__file__).resolve().parent.parent).stdout
-    named, *loaded = out.split()
+    done = subprocess.run(usdhair_command() + ["--version"], env={**env, "PYTHONPATH": str(ROOT)},
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    numerics = done.stdout.strip().splitlines()[1]       # the version is the first (test_cli_outputs)
+    assert numerics.startswith("USD ") and f"numpy {np.__version__}" in numerics and ", scipy " in numerics
+    named = blas_kernel_environment({}, platform.machine(), _cpu_flags()).get("OPENBLAS_CORETYPE")
+    loaded = [part.split("(")[1].split(",")[0] for part in numerics.split("OpenBLAS ")[1:]]
     if not named or not loaded:
         pytest.skip("not x86-64 Linux with AVX2, or numpy's BLAS is not OpenBLAS: nothing is named")
     assert set(loaded) == {named}

@@ -103,7 +103,8 @@ def test_a_hair_layer_alone_still_says_what_to_do(tmp_path, capsys):
 
 def test_version_and_quiet_before_the_command(tmp_path):
     done = run("--version")
-    assert done.returncode == 0 and done.stdout.strip() == f"usdhair {usd_hairfield.__version__}"
+    # The version on the first line (what the bytes depend on follows: test_cli).
+    assert done.returncode == 0 and done.stdout.splitlines()[0] == f"usdhair {usd_hairfield.__version__}"
     source = sphere_asset(tmp_path / "ball.usda", count=30)
     done = run("-q", "process", source)
     assert done.returncode == 0 and done.stderr == ""

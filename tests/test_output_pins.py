@@ -11,7 +11,10 @@ the installed usd-core; the direction map is hashed by its pixels as OpenImageIO
 The pinned runs are ``usdhair`` processes: the command names one OpenBLAS kernel before numpy loads
 (``usd_hairfield.cli.blas_kernel_environment``), where OpenBLAS alone would pick one by the processor
 (SkylakeX on AVX-512 parts, Haswell or Zen on AVX2-only ones) and the field solve's last bits would
-follow it. So the pins hold on every x86-64 Linux machine with AVX2, whatever its maker.
+follow it. numpy's own loops, AVX-512 or AVX2 ones by the processor, give the same bytes (checked
+with its AVX-512 loops turned off). So the pins hold on every x86-64 Linux machine with AVX2, whatever
+its maker. A failing pin names what it was computed with and what this machine computes with
+(``usdhair --version``).
 """
 
 from __future__ import annotations
@@ -45,15 +48,26 @@ PINNED_HAIR_LAYERS = {
 #: kappa1_icosphere's hair layer under OpenBLAS's SkylakeX kernel, which a user may still name.
 SKYLAKEX_ICOSPHERE = "beaa47e177531f9afa969c7ab8c240f586bcb53ffcb537e93fd78b9a8b6c4e4b"
 PINNED_DIRECTION_MAP = "2fd2fe7c25af1dc8bc849abe107aa734ae0635b38a4d69089833ed42ff7a2fa4"
+#: What the pins were computed with (``usdhair --version``'s second line). Another numpy or OpenBLAS
+#: build may round the field solve's last bits otherwise (a BLAS kernel moved four of the pins
+#: once): a failing pin names both.
+PINNED_WITH = ("USD 26.11, numpy 2.4.6, scipy 1.17.1, OpenBLAS 0.3.31.188.0 (Haswell, numpy's), "
+               "OpenBLAS 0.3.30 (Haswell, scipy's)")
+
+
+def _usdhair(*args: str, **variables: str) -> subprocess.CompletedProcess:
+    """``usdhair ARGS`` in a child, with this environment and ``variables`` added, its output kept;
+    ``OPENBLAS_CORETYPE`` only if given there (the command names the kernel itself)."""
+    env = {key: value for key, value in os.environ.items() if key != "OPENBLAS_CORETYPE"}
+    return subprocess.run([sys.executable, "-m", "usd_hairfield.cli", *args], check=True, capture_output=True,
+                          text=True, env={**env, **variables}, cwd=Path(__file__).resolve().parent.parent)
 
 
 def _processed(source: Path, hair_layer: Path | None = None, **variables: str) -> Path:
     """The hair layer ``usdhair process`` writes for ``source`` (beside it unless ``hair_layer``), with
-    these environment ``variables`` added; ``OPENBLAS_CORETYPE`` only if given there."""
+    these environment ``variables`` added."""
     hair_layer = hair_layer or source.with_suffix(".hair.usdc")
-    env = {key: value for key, value in os.environ.items() if key != "OPENBLAS_CORETYPE"}
-    subprocess.run([sys.executable, "-m", "usd_hairfield.cli", "process", str(source), "-o", str(hair_layer),
-                    "--quiet"], check=True, env={**env, **variables}, cwd=Path(__file__).resolve().parent.parent)
+    _usdhair("process", str(source), "-o", str(hair_layer), "--quiet", **variables)
     return hair_layer
 
 
@@ -61,11 +75,18 @@ def _layer_hash(path: Path) -> str:
     return hashlib.sha256(Sdf.Layer.FindOrOpen(str(path)).ExportToString().encode()).hexdigest()
 
 
+def _numerics() -> str:
+    """A failing pin's message: what the pins were computed with and what the pinned runs compute
+    with here (``usdhair --version``, started as they are), to tell a change of the code's output
+    from a change of USD's, numpy's or OpenBLAS's."""
+    return f"pinned with {PINNED_WITH}; here: {_usdhair('--version').stdout.strip().splitlines()[-1]}"
+
+
 @pytest.mark.parametrize("model", ["kappa0_plane", "kappa1_icosphere", "kappa2_sphere", "kappa3_mouse"])
 def test_paper_models_hair_layers_are_pinned(tmp_path, model):
     source = tmp_path / f"{model}.usda"
     shutil.copy(EXAMPLES / source.name, source)
-    assert _layer_hash(_processed(source)) == PINNED_HAIR_LAYERS[model]
+    assert _layer_hash(_processed(source)) == PINNED_HAIR_LAYERS[model], _numerics()
 
 
 def _regions_maps_guides_asset(path: Path) -> Path:
@@ -98,11 +119,11 @@ def test_coat_with_maps_regions_and_guides_is_pinned(tmp_path):
     hair_layer = _processed(_regions_maps_guides_asset(tmp_path / "ball.usda"))
     layer = Sdf.Layer.FindOrOpen(str(hair_layer))
     assert layer.GetPrimAtPath("/World/Ball_hair/field"), "the guides are part of what is pinned"
-    assert _layer_hash(hair_layer) == PINNED_HAIR_LAYERS["regions_maps_guides"]
+    assert _layer_hash(hair_layer) == PINNED_HAIR_LAYERS["regions_maps_guides"], _numerics()
     image = oiio.ImageBuf(str(tmp_path / "textures" / "World_Ball_direction.exr"))
     pixels = np.ascontiguousarray(image.get_pixels(oiio.FLOAT), dtype=np.float32)
     assert not image.has_error and pixels.shape == (64, 64, 4)
-    assert hashlib.sha256(pixels.tobytes()).hexdigest() == PINNED_DIRECTION_MAP
+    assert hashlib.sha256(pixels.tobytes()).hexdigest() == PINNED_DIRECTION_MAP, _numerics()
 
 
 def test_the_bytes_do_not_depend_on_the_machines_thread_count(tmp_path):
@@ -113,6 +134,27 @@ def test_the_bytes_do_not_depend_on_the_machines_thread_count(tmp_path):
     written = [_processed(source, tmp_path / threads / "sphere.hair.usdc", OPENBLAS_NUM_THREADS=threads,
                           OMP_NUM_THREADS=threads).read_bytes() for threads in ("1", "3")]
     assert written[0] == written[1]
+
+
+def _numpy_dispatches_avx512() -> bool:
+    from numpy._core._multiarray_umath import __cpu_features__
+
+    return bool(__cpu_features__.get("X86_V4"))
+
+
+@pytest.mark.skipif(not _numpy_dispatches_avx512(), reason="numpy runs no AVX-512 loops here to turn off")
+def test_the_bytes_do_not_depend_on_numpys_simd_loops(tmp_path):
+    """numpy picks its ufunc loops by the processor too (AVX-512 ones here, AVX2 ones on older or
+    smaller parts); with its AVX-512 loops turned off the mouse's hair layer is still the pinned one,
+    as on a processor without AVX-512."""
+    avx2_only = {"NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR"}
+    check = "from numpy._core._multiarray_umath import __cpu_features__ as f; print(f['X86_V4'])"
+    assert subprocess.run([sys.executable, "-c", check], env={**os.environ, **avx2_only}, capture_output=True,
+                          text=True, check=True).stdout.strip() == "False"     # the loops are off indeed
+    source = tmp_path / "kappa3_mouse.usda"
+    shutil.copy(EXAMPLES / source.name, source)
+    hair_layer = _processed(source, **avx2_only)
+    assert _layer_hash(hair_layer) == PINNED_HAIR_LAYERS["kappa3_mouse"], _numerics()
 
 
 @pytest.mark.skipif(not {"avx512f", "avx512bw", "avx512dq", "avx512vl"} <= _cpu_flags(),

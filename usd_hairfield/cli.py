@@ -28,7 +28,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="usdhair", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--debug", action="store_true", help="show tracebacks and debug logging")
-    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    parser.add_argument("--version", action=_VersionAction, nargs=0,
+                        help="show the version and what the output's bytes depend on, and exit")
     # Its own dest: a subcommand's --quiet default would overwrite the value given before it.
     parser.add_argument("--quiet", "-q", dest="quiet_before", action="store_true",
                         help="no progress or informational lines (also accepted after the command)")
@@ -140,6 +141,36 @@ def _cpu_flags() -> frozenset:
     except OSError:
         pass
     return frozenset()
+
+
+def numerics() -> str:
+    """One line naming what the output's bytes depend on besides the input: USD, numpy and scipy,
+    and every OpenBLAS build loaded with the kernel it runs (:func:`blas_kernel_environment`). Two
+    machines that print the same line write the same bytes; compare it first when they do not."""
+    import numpy
+    import scipy
+    import scipy.linalg  # noqa: F401  (loads scipy's own OpenBLAS)
+    import threadpoolctl
+    from pxr import Usd
+
+    blas = []
+    for library in threadpoolctl.threadpool_info():
+        if library.get("internal_api") == "openblas":
+            folder = os.path.basename(os.path.dirname(library.get("filepath") or ""))   # numpy.libs
+            owner = f", {folder[:-len('.libs')]}'s" if folder.endswith(".libs") else ""
+            blas.append(f"OpenBLAS {library.get('version')} ({library.get('architecture')}{owner})")
+    _, major, minor = Usd.GetVersion()
+    # In a steady order: the libraries are listed in the order they were found loaded.
+    return ", ".join([f"USD {major}.{minor:02d}", f"numpy {numpy.__version__}", f"scipy {scipy.__version__}",
+                      *sorted(blas, key=lambda text: text.rpartition(", ")[2])])
+
+
+class _VersionAction(argparse.Action):
+    """``--version``: the version, then :func:`numerics` (numpy and USD load only for this)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"usdhair {__version__}\n{numerics()}")
+        parser.exit()
 
 
 def _name_blas_kernel() -> None:
