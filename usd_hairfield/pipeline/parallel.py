@@ -157,13 +157,15 @@ def cut_range(start: int, stop: int, parts: int) -> list[tuple[int, int]]:
 
 
 def _grow_threaded(mesh, tangent_field, plan, start: int, stop: int):
-    """One chunk grown by :data:`GROW_THREADS` threads taking its blocks of ``GROW_BLOCK`` hairs
-    in turn."""
+    """One chunk grown by :data:`GROW_THREADS` threads taking its blocks (of at most ``GROW_BLOCK``
+    hairs) in turn."""
     if GROW_THREADS <= 1 or stop - start < MIN_THREADED_HAIRS:
         return grow_chunk(mesh, tangent_field, plan, start, stop)
     from concurrent.futures import ThreadPoolExecutor
 
-    # At least one block per thread: a chunk of fewer than two blocks is halved.
-    block = min(GROW_BLOCK, -(-(stop - start) // GROW_THREADS))
+    # As many blocks for every thread, of one size (up to GROW_BLOCK): the threads finish together
+    # (the mouse's 224,339 hairs: four blocks of 56,085, not three of 65,536 and one of 27,731).
+    rounds = -(-(stop - start) // (GROW_THREADS * GROW_BLOCK))
+    block = -(-(stop - start) // (GROW_THREADS * rounds))
     with ThreadPoolExecutor(GROW_THREADS) as threads:
         return grow_chunk(mesh, tangent_field, plan, start, stop, block, threads.map)
