@@ -113,18 +113,21 @@ def blue_noise_roots(density: DensityField, n: int, rng: np.random.Generator
 
 
 def _ahead(function, items: list):
-    """Yield ``function(item)`` for every item in order, the next one computed in a thread
-    meanwhile (with one search thread, or a single item: one after the other)."""
+    """Yield ``function(item)`` for every item in order, the next :data:`SEARCH_THREADS` computed in
+    threads meanwhile (with one search thread, or a single item: one after the other). A block's
+    candidates cost about twice its darts (the mouse: 27 and 15 ms), so one thread drawing them
+    ahead would keep the caller waiting half the time."""
     if SEARCH_THREADS < 2 or len(items) < 2:
         yield from map(function, items)
         return
-    with ThreadPoolExecutor(1) as pool:
-        coming = pool.submit(function, items[0])
-        for item in items[1:]:
-            result = coming.result()
-            coming = pool.submit(function, item)
+    with ThreadPoolExecutor(SEARCH_THREADS) as pool:
+        coming = [pool.submit(function, item) for item in items[:SEARCH_THREADS]]
+        for item in items[SEARCH_THREADS:]:
+            result = coming.pop(0).result()
+            coming.append(pool.submit(function, item))
             yield result
-        yield coming.result()
+        for future in coming:
+            yield future.result()
 
 
 def require_hairs(density: DensityField, n: int) -> None:
