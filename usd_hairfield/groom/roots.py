@@ -96,8 +96,8 @@ def blue_noise_roots(density: DensityField, n: int, rng: np.random.Generator
         return tri, bary, pos, radius, on_skin(mesh, planes, tri, bary, radius)
 
     done, root_tri, root_bary, start = [], np.empty(n, dtype=np.int64), np.empty((n, 3)), 0
-    # The next block's candidates are drawn while this one's darts are thrown (each block has its
-    # own generator, used in the same order either way: the roots do not depend on the threads).
+    # The next two blocks' candidates are drawn while this one's darts are thrown (each block has
+    # its own generator, used in the same order either way: the roots do not depend on the threads).
     for (_, count, block_rng), (tri, bary, pos, radius, skin) in zip(work, _ahead(candidates, work)):
         # Only roots near edges can conflict with another triangle's: those of earlier blocks near
         # this block's band are its fixed darts, and this block's own keep them for the next ones.
