@@ -34,7 +34,7 @@ from usd_hairfield import authoring
 from usd_hairfield.cli import _cpu_flags
 
 from meshes import icosphere_arrays
-from usd_scenes import define_mesh, new_stage
+from usd_scenes import define_mesh, new_stage, sphere_asset
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "paper"
 
@@ -126,11 +126,17 @@ def test_coat_with_maps_regions_and_guides_is_pinned(tmp_path):
     assert hashlib.sha256(pixels.tobytes()).hexdigest() == PINNED_DIRECTION_MAP, _numerics()
 
 
-def test_the_bytes_do_not_depend_on_the_machines_thread_count(tmp_path):
+@pytest.mark.parametrize("mesh", ["kappa2_sphere", "fine_sphere"])
+def test_the_bytes_do_not_depend_on_the_machines_thread_count(tmp_path, mesh):
     """The same input gives the same bytes on a laptop and on a 64-core farm node: BLAS threads
-    must not change the order of any sum the field solve makes."""
-    source = tmp_path / "kappa2_sphere.usda"
-    shutil.copy(EXAMPLES / source.name, source)
+    must not change the order of any sum the field solve makes. The paper's sphere takes the
+    small-mesh solve (numpy's BLAS); a sphere of 20,480 faces the sparse one, whose scipy brings
+    an OpenBLAS of its own (it ran on every core once, and the field's last bits followed)."""
+    if mesh == "kappa2_sphere":
+        source = tmp_path / "kappa2_sphere.usda"
+        shutil.copy(EXAMPLES / source.name, source)
+    else:
+        source = sphere_asset(tmp_path / "fine_sphere.usda", level=5, count=2000)
     written = [_processed(source, tmp_path / threads / "sphere.hair.usdc", OPENBLAS_NUM_THREADS=threads,
                           OMP_NUM_THREADS=threads).read_bytes() for threads in ("1", "3")]
     assert written[0] == written[1]

@@ -124,7 +124,11 @@ def solve_one_form(mesh: TriMesh, constraints: FieldConstraints, *, method: str 
     from threadpoolctl import threadpool_limits
 
     # One BLAS thread: a threaded LU or dot product sums in an order that depends on the thread
-    # count, and the same input must give the same bytes on any machine (SPEC §2.1, seed).
+    # count, and the same input must give the same bytes on any machine (SPEC §2.1, seed). The limit
+    # holds only the BLAS libraries loaded when it is set: scipy's OpenBLAS (another library than
+    # numpy's) is loaded first for the solvers that use scipy, else it ran on every core.
+    if method in ("direct", "split") or (method == "cg" and not is_small(mesh)):
+        import scipy.linalg  # noqa: F401
     with threadpool_limits(1, user_api="blas"):
         one_form = _SOLVERS[method](mesh, constraints)
     unconstrained = unconstrained_components(mesh, constraints)

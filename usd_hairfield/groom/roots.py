@@ -379,7 +379,9 @@ def draw_candidates(density: DensityField, n: int, rng: np.random.Generator,
     """
     triangles = np.arange(len(density.upper)) if triangles is None else triangles
     proposal = density.upper[triangles] * density.area_mm2[triangles]
-    expected = density.area_mm2[triangles] @ density.corner[triangles].mean(axis=1)
+    # numpy's own loop, not BLAS's dot: OpenBLAS shares a dot of over 10,000 values among its
+    # threads, and its last bit then follows their number (the machine's cores).
+    expected = np.einsum("i,i->", density.area_mm2[triangles], density.corner[triangles].mean(axis=1))
     mesh = density.mesh
     if density.uniform_per_triangle:
         # The density is its upper bound on every triangle: proposals are the points, none is thinned.
