@@ -114,9 +114,8 @@ def blue_noise_roots(density: DensityField, n: int, rng: np.random.Generator
 
 def _ahead(function, items: list):
     """Yield ``function(item)`` for every item in order, the next :data:`SEARCH_THREADS` computed in
-    threads meanwhile (with one search thread, or a single item: one after the other). A block's
-    candidates cost about twice its darts (the mouse: 27 and 15 ms), so one thread drawing them
-    ahead would keep the caller waiting half the time."""
+    threads meanwhile (with one search thread, or a single item: one after the other): a block's
+    candidates cost about twice its darts (the mouse: 27 and 15 ms a block)."""
     if SEARCH_THREADS < 2 or len(items) < 2:
         yield from map(function, items)
         return
@@ -379,8 +378,7 @@ def draw_candidates(density: DensityField, n: int, rng: np.random.Generator,
     """
     triangles = np.arange(len(density.upper)) if triangles is None else triangles
     proposal = density.upper[triangles] * density.area_mm2[triangles]
-    # numpy's own loop, not BLAS's dot: OpenBLAS shares a dot of over 10,000 values among its
-    # threads, and its last bit then follows their number (the machine's cores).
+    # A numpy sum, not a BLAS dot: its last bit follows the thread count above 10,000 values.
     expected = np.einsum("i,i->", density.area_mm2[triangles], density.corner[triangles].mean(axis=1))
     mesh = density.mesh
     if density.uniform_per_triangle:
