@@ -91,6 +91,26 @@ def find_groomed_meshes(stage: Usd.Stage) -> list[Usd.Prim]:
             if prim.IsA(UsdGeom.Mesh) and prim.HasAPI(tokens.HAIR_FIELD_API)]
 
 
+def authors_influences(prim: Usd.Prim) -> bool:
+    """The mesh authors joint influences (``primvars:skel:jointIndices``: it is meant to be skinned)."""
+    influences = prim.GetAttribute("primvars:skel:jointIndices")
+    return bool(influences and influences.HasAuthoredValue())
+
+
+def authors_skin_binding(prim: Usd.Prim) -> bool:
+    """The mesh authors any of UsdSkel's binding: joint influences, or ``skel:skeleton`` on it or an
+    ancestor (what UsdSkel inherits a skeleton from). Read without UsdSkel, which a static coat's run
+    need not load: False means ``mesh.skel.read_skin_binding`` would find no binding."""
+    if authors_influences(prim):
+        return True
+    while prim and not prim.IsPseudoRoot():
+        skeleton = prim.GetRelationship("skel:skeleton")
+        if skeleton and skeleton.GetTargets():
+            return True
+        prim = prim.GetParent()
+    return False
+
+
 def read_points(prim: Usd.Prim, time, *, problems: list | None = None) -> np.ndarray:
     """(n, 3) float64 points of a mesh at ``time``; NaN or infinite coordinates are an error."""
     points = UsdGeom.Mesh(prim).GetPointsAttr().Get(time)

@@ -15,6 +15,7 @@ import numpy as np
 from pxr import Usd, UsdGeom, UsdSkel, Vt
 
 from ..errors import ConstraintError, InputError
+from .read import authors_influences
 
 #: Influences whose weights sum this far from 1 are renormalised, with a warning.
 WEIGHT_SUM_TOLERANCE = 1e-3
@@ -54,12 +55,6 @@ class SkinBinding:
         return int(self.indices.shape[1])
 
 
-def has_influences(prim: Usd.Prim) -> bool:
-    """The mesh authors joint influences (it is meant to be skinned)."""
-    primvar = UsdSkel.BindingAPI(prim).GetJointIndicesPrimvar()
-    return bool(primvar and primvar.HasAuthoredValue())
-
-
 def skinning_query(prim: Usd.Prim):
     """``(UsdSkel.Cache, SkinningQuery, SkeletonQuery)`` of a skinned mesh, or None when it is not bound.
 
@@ -71,7 +66,7 @@ def skinning_query(prim: Usd.Prim):
     skeleton = UsdSkel.BindingAPI(prim).GetInheritedSkeleton()
     root = UsdSkel.Root.Find(prim)
     if not skeleton or not root:
-        if has_influences(prim):
+        if authors_influences(prim):
             missing = "no skel:skeleton is bound to it" if not skeleton else "it is not under a SkelRoot"
             raise ConstraintError(f"the mesh has skel:jointIndices but {missing}; bind a Skeleton "
                                   f"(UsdSkelBindingAPI) or remove the influences", prim=str(prim.GetPath()))

@@ -29,7 +29,7 @@ from ..io import curves as curve_io
 from ..io.layers import check_writable
 from ..mesh.frames import SkinBoundCurves, follow_skin, skin_frames
 from ..mesh.geometry import vertex_normals
-from ..mesh.read import read_points
+from ..mesh.read import authors_skin_binding, read_points
 
 log = logging.getLogger("usd_hairfield")
 
@@ -184,17 +184,9 @@ class Motion:
 
 
 def _skin_binding(prim: Usd.Prim):
-    """``mesh.skel.read_skin_binding`` of a mesh that authors any of UsdSkel's binding (joint
-    influences, or ``skel:skeleton`` on it or an ancestor: what UsdSkel inherits a skeleton from);
-    None at once for any other, without loading UsdSkel (a static coat's run needs none of it)."""
-    influences = prim.GetAttribute("primvars:skel:jointIndices")
-    bound = influences and influences.HasAuthoredValue()
-    ancestor = prim
-    while not bound and ancestor and not ancestor.IsPseudoRoot():
-        skeleton = ancestor.GetRelationship("skel:skeleton")
-        bound = bool(skeleton and skeleton.GetTargets())
-        ancestor = ancestor.GetParent()
-    if not bound:
+    """``mesh.skel.read_skin_binding`` of a mesh that authors a binding; None at once for any other,
+    without loading UsdSkel (:func:`.mesh.read.authors_skin_binding`)."""
+    if not authors_skin_binding(prim):
         return None
     from ..mesh.skel import read_skin_binding
 
