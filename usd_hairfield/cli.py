@@ -158,11 +158,11 @@ def numerics() -> str:
         if library.get("internal_api") == "openblas":
             folder = os.path.basename(os.path.dirname(library.get("filepath") or ""))   # numpy.libs
             owner = f", {folder[:-len('.libs')]}'s" if folder.endswith(".libs") else ""
-            blas.append(f"OpenBLAS {library.get('version')} ({library.get('architecture')}{owner})")
+            blas.append((owner, f"OpenBLAS {library.get('version')} ({library.get('architecture')}{owner})"))
     _, major, minor = Usd.GetVersion()
-    # In a steady order: the libraries are listed in the order they were found loaded.
+    # By owner: threadpoolctl lists the libraries in the order it finds them loaded.
     return ", ".join([f"USD {major}.{minor:02d}", f"numpy {numpy.__version__}", f"scipy {scipy.__version__}",
-                      *sorted(blas, key=lambda text: text.rpartition(", ")[2])])
+                      *(text for _, text in sorted(blas))])
 
 
 class _VersionAction(argparse.Action):
