@@ -135,9 +135,13 @@ class DensityField:
 
     @property
     def expected_hairs(self) -> float:
-        """The integral of the hard density over the skin (the blend keeps it within noise); summed
-        by numpy, not by a BLAS dot, whose last bit follows the thread count on large meshes."""
-        return float(np.einsum("i,i->", self.area_mm2, self.corner.mean(axis=1)))
+        """The integral of the hard density over the skin (the blend keeps it within noise)."""
+        return self.expected_on(slice(None))
+
+    def expected_on(self, triangles) -> float:
+        """The integral of the hard density over ``triangles`` (indices, or a slice); summed by numpy,
+        not by a BLAS dot, whose last bit follows the thread count on large meshes."""
+        return float(np.einsum("i,i->", self.area_mm2[triangles], self.corner[triangles].mean(axis=1)))
 
     def at(self, tri: np.ndarray, bary: np.ndarray, positions: np.ndarray) -> np.ndarray:
         """(h,) density in hairs/mm² at points given by triangle, barycentric (h, 3) and position (h, 3)."""

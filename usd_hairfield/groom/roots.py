@@ -378,8 +378,7 @@ def draw_candidates(density: DensityField, n: int, rng: np.random.Generator,
     """
     triangles = np.arange(len(density.upper)) if triangles is None else triangles
     proposal = density.upper[triangles] * density.area_mm2[triangles]
-    # A numpy sum, not a BLAS dot: its last bit follows the thread count above 10,000 values.
-    expected = np.einsum("i,i->", density.area_mm2[triangles], density.corner[triangles].mean(axis=1))
+    expected = density.expected_on(triangles)
     mesh = density.mesh
     if density.uniform_per_triangle:
         # The density is its upper bound on every triangle: proposals are the points, none is thinned.
